@@ -1,0 +1,51 @@
+"""Atomic file writes and output-folder checks shared by every command."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+from .errors import InputError
+
+
+def ensure_writable_dir(path: str | Path, field: str = "--out") -> Path:
+    """Create `path` if needed and prove it is writable, or raise InputError naming the field."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{field}: {path} exists and is not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".probe-"):
+            pass
+    except OSError as e:
+        raise InputError(f"{field}: folder {path} is not writable ({e.strerror})") from None
+    return path
+
+
+def ensure_writable_file(path: str | Path, field: str = "--out") -> Path:
+    path = Path(path)
+    ensure_writable_dir(path.parent if str(path.parent) else Path("."), field)
+    if path.exists() and path.is_dir():
+        raise InputError(f"{field}: {path} is a folder, expected a file name")
+    return path
+
+
+def atomic_write(path: str | Path, data: bytes | str) -> Path:
+    """Write via a temporary file in the same folder and rename: readers never see half a file."""
+    path = Path(path)
+    payload = data.encode() if isinstance(data, str) else data
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(payload)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return path
