@@ -6,6 +6,7 @@ population is scored in one pass.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -66,27 +67,28 @@ LIMITS = (
 LIMITS_BY_NAME = {lim.name: lim for lim in LIMITS}
 
 
+@functools.cache
 def active_limits(has_parallel_spring: bool) -> tuple[Limit, ...]:
     return tuple(l for l in LIMITS if has_parallel_spring or not l.parallel_only)
 
 
-def _endpoint_multiplicity(has_parallel_spring: bool) -> dict[str, int]:
-    """How often each point is a link endpoint ("all points" counts `a` once per link)."""
+@functools.cache
+def _endpoints(has_parallel_spring: bool) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
+    """Distinct link endpoints, how often each is one ("all points" counts `a` once per link), and
+    which of them are not the foot."""
     counts: dict[str, int] = {}
     for link in links_for(has_parallel_spring):
         for name in link:
             counts[name] = counts.get(name, 0) + 1
-    return counts
+    names = tuple(counts)
+    return names, np.array([counts[n] for n in names], dtype=float), np.array([n != "e" for n in names])
 
 
 def measures(batch: LegBatch, design: np.ndarray) -> dict[str, np.ndarray]:
     """Raw constraint quantities, each (P,), for every constraint active for this design."""
     travel_length, kp_d, ks_d = float(design[1]), float(design[3]), float(design[4])
-    counts = _endpoint_multiplicity(batch.has_parallel_spring)
-    names = list(counts)
+    names, weights, not_foot = _endpoints(bool(batch.has_parallel_spring))
     pts = np.stack([batch.points[n] for n in names], axis=2)  # (P, K, n) complex
-    weights = np.array([counts[n] for n in names], dtype=float)
-    not_foot = np.array([n != "e" for n in names])
     p = batch.points
     e = p["e"]
     x_foot0 = e[:, 0].real
@@ -129,7 +131,7 @@ def penalised_cost(batch: LegBatch, shapes: np.ndarray, design: np.ndarray,
         m = measures(batch, design)
         cost = total_link_length(batch, shapes, constants)
         valid = batch.closes.copy()
-        for lim in active_limits(batch.has_parallel_spring):
+        for lim in active_limits(bool(batch.has_parallel_spring)):
             value = m[lim.name]
             cost = cost + PENALTY_SCALE * lim.weight * lim.excess(value)
             valid &= lim.holds(value)

@@ -74,7 +74,7 @@ def solve_batch(design: np.ndarray, shapes: np.ndarray, constants: LegConstants 
     c = constants
     shapes = np.atleast_2d(np.asarray(shapes, dtype=float))
     travel_offset, travel_length, input_range, kp_design, _ks = (float(v) for v in design)
-    has_ps = kp_design > 0
+    has_ps = bool(kp_design > 0)
     l_ab, l_bc, l_cd, l_ad, l_be, theta0, l_ps, l_ss = (shapes[:, i : i + 1] for i in range(8))
     P, K = shapes.shape[0], c.keyframes
     knee = np.linspace(0.0, input_range, K)

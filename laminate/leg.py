@@ -108,7 +108,7 @@ def evaluate(design: Design, shape: Shape, constants: LegConstants = DEFAULT_CON
         checks = []
         if closes:
             m = measures(batch, d)
-            for lim in active_limits(batch.has_parallel_spring):
+            for lim in active_limits(bool(batch.has_parallel_spring)):
                 v = float(m[lim.name][0])
                 checks.append(ConstraintCheck(lim.name, v, lim.lower, lim.upper, bool(lim.holds(np.float64(v))), lim.unit))
         link_cost = float(total_link_length(batch, x, constants)[0])
