@@ -190,3 +190,11 @@ def format_csv(records: Iterable[LegRecord]) -> str:
                    + [repr(float(v)) if v != "" else "" for v in shape]
                    + ["" if r.cost is None else repr(float(r.cost))])
     return out.getvalue()
+
+
+def paper_design_space() -> list[LegRecord]:
+    """The paper's design space as spanned by `legs span` with default settings (409 legs, shipped)."""
+    from importlib.resources import files
+
+    text = files("laminate").joinpath("data/paper_space.csv").read_text()
+    return parse_csv(text, source="paper_space.csv")

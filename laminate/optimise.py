@@ -43,16 +43,29 @@ class SolveResult:
         return self.leg.shape
 
 
-def objective(design: Design, constants: LegConstants = DEFAULT_CONSTANTS):
-    """Penalised cost over a population given as columns (8, S), as scipy's vectorised DE passes it."""
-    d = design.as_array()
+class Objective:
+    """Penalised cost over a population given as columns (8, S), as scipy's vectorised DE passes it.
 
-    def cost(x_columns: np.ndarray) -> np.ndarray:
+    It also remembers the cheapest *valid* shape it has ever scored: the penalised optimum often sits
+    a hair outside a constraint (the penalty is finite), while a slightly longer valid leg was seen on
+    the way; keeping it turns many near misses into valid legs at no extra cost.
+    """
+
+    def __init__(self, design: Design, constants: LegConstants = DEFAULT_CONSTANTS):
+        self.design = design.as_array()
+        self.constants = constants
+        self.best_valid_cost = np.inf
+        self.best_valid_x: np.ndarray | None = None
+
+    def __call__(self, x_columns: np.ndarray) -> np.ndarray:
         shapes = np.atleast_2d(np.asarray(x_columns).T)
-        batch = solve_batch(d, shapes, constants)
-        return penalised_cost(batch, shapes, d, constants)[0]
-
-    return cost
+        batch = solve_batch(self.design, shapes, self.constants)
+        cost, valid = penalised_cost(batch, shapes, self.design, self.constants)
+        if valid.any():
+            i = np.flatnonzero(valid)[np.argmin(cost[valid])]
+            if cost[i] < self.best_valid_cost:
+                self.best_valid_cost, self.best_valid_x = float(cost[i]), shapes[i].copy()
+        return cost
 
 
 def solve(design: Design, seed: int | None = 0, start: Shape | None = None,
@@ -63,12 +76,15 @@ def solve(design: Design, seed: int | None = 0, start: Shape | None = None,
     if start is not None:
         lo, hi = np.array(SHAPE_BOUNDS).T
         x0 = np.clip(start.as_array(), lo, hi)
+    objective = Objective(design, constants)
     with np.errstate(invalid="ignore", divide="ignore"):
         res = differential_evolution(
-            objective(design, constants), SHAPE_BOUNDS, strategy=settings.strategy,
+            objective, SHAPE_BOUNDS, strategy=settings.strategy,
             popsize=settings.popsize, maxiter=settings.maxiter, tol=settings.tol,
             mutation=settings.mutation, recombination=settings.recombination,
             polish=False, seed=seed, x0=x0, vectorized=True, updating="deferred",
         )
     leg = evaluate(design, Shape.from_sequence(res.x), constants)
+    if not leg.valid and objective.best_valid_x is not None:
+        leg = evaluate(design, Shape.from_sequence(objective.best_valid_x), constants)
     return SolveResult(design=design, leg=leg, generations=int(res.nit), evaluations=int(res.nfev))

@@ -58,6 +58,10 @@ class SpanConfig:
             raise InputError(f"max_attempts: must be >= 0, got {self.max_attempts}")
         if self.batch_size < 1:
             raise InputError(f"batch_size: must be >= 1, got {self.batch_size}")
+        try:
+            Design(*self.origin)
+        except InputError as e:
+            raise InputError(f"origin: the first design of the flood fill is not a valid design ({e})") from None
         if isinstance(self.optimiser, dict):
             opt = dict(self.optimiser)
             opt["mutation"] = tuple(opt.get("mutation", (0.5, 1.0)))
@@ -241,6 +245,11 @@ def span(out_dir: str | Path, config: SpanConfig = SpanConfig(), workers: int | 
          resume: bool = False, max_optimisations: int | None = None, ray_address: str | None = None,
          progress: Callable | None = None, progress_stream=sys.stderr) -> SpanResult:
     """Span the design space into `out_dir` (designs.csv, journal.jsonl, span.json)."""
+    if max_optimisations is not None and max_optimisations < 0:
+        raise InputError(f"--max-optimisations: must be >= 0, got {max_optimisations}")
+    workers = (os.cpu_count() or 1) if workers is None else workers
+    if workers < 1:
+        raise InputError(f"--workers: must be >= 1, got {workers}")
     out = ensure_writable_dir(out_dir)
     cfg_path, journal_path = out / CONFIG, out / JOURNAL
     if journal_path.exists() and not resume:
@@ -249,13 +258,8 @@ def span(out_dir: str | Path, config: SpanConfig = SpanConfig(), workers: int | 
         saved = json.loads(cfg_path.read_text())
         if saved != json.loads(json.dumps(config.to_json())):
             raise InputError(f"--resume: {out} was spanned with other settings ({cfg_path}); use the same settings")
-    if max_optimisations is not None and max_optimisations < 0:
-        raise InputError(f"--max-optimisations: must be >= 0, got {max_optimisations}")
     atomic_write(cfg_path, json.dumps(config.to_json(), indent=1))
 
-    workers = workers or os.cpu_count() or 1
-    if workers < 1:
-        raise InputError(f"--workers: must be >= 1, got {workers}")
     runner = _RayRunner(ray_address) if ray_address is not None else _LocalRunner(workers)
     journal = Journal(journal_path)
     show = progress or _progress_printer(progress_stream, max_optimisations)

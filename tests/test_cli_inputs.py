@@ -106,3 +106,16 @@ def test_space_plot_rejects_bad_file(legs, tmp_path):
     out = tmp_path / "plot.png"
     _bad(legs("space", "plot", p, "--out", out), "series_stiffness")
     assert not out.exists()
+
+
+@pytest.mark.parametrize("args,words", [
+    (["--workers", "0"], ["--workers", ">= 1"]),
+    (["--max-optimisations", "-1"], ["--max-optimisations"]),
+    (["--origin", "0.1", "0.1", "0.3", "0", "0.4"], ["origin", "total leg length"]),
+    (["--step", "0.02", "0", "0.3", "0.1", "0.4"], ["step", "> 0"]),
+    (["--max-attempts", "-2"], ["max_attempts"]),
+])
+def test_span_rejects_bad_settings(legs, tmp_path, args, words):
+    out = tmp_path / "span"
+    _bad(legs("span", "--out", out, *args), *words)
+    assert not out.exists()

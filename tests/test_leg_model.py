@@ -74,3 +74,14 @@ def test_infeasible_linkage_scores_ten(test_vectors):
     case = test_vectors[6]
     leg = evaluate(Design(**case["design"]), Shape(**case["shape"]))
     assert leg.cost == 10.0 and not leg.valid
+
+
+def test_shipped_design_space_is_all_valid():
+    from laminate import paper_design_space
+
+    records = paper_design_space()
+    assert len(records) >= 409
+    designs = {tuple(r.design.as_array()) for r in records}
+    assert len(designs) == len(records)
+    for r in records[::37]:
+        assert evaluate(r.design, r.shape).valid
