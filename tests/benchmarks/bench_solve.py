@@ -5,7 +5,6 @@ Prints one JSON object on its last line: median_solve_s, p90_solve_s, valid, des
 """
 
 import argparse
-import itertools
 import json
 import os
 import statistics
@@ -13,13 +12,12 @@ import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from laminate import Design, solve  # noqa: E402
+from laminate import Design, paper_design_space, solve  # noqa: E402
 
 
 def space_designs(n: int) -> list[Design]:
-    """Grid designs of the paper's space (d0 + k·s_D), spread over every axis."""
-    grid = itertools.product((0.04, 0.06, 0.08, 0.10), (0.02, 0.04), (0.3, 0.6), (0.0, 0.1, 0.2), (0.4, 0.8, 1.2))
-    designs = [Design(*g) for g in grid if g[0] + g[1] <= 0.14]
+    """Designs spread evenly over the paper's spanned space (shipped with the package)."""
+    designs = [r.design for r in paper_design_space()]
     step = max(1, len(designs) // n)
     return designs[::step][:n]
 
@@ -36,7 +34,7 @@ def main():
         res = solve(d, seed=0)
         times.append(time.perf_counter() - t)
         valid += res.valid
-        print(f"{i + 1:3d}/{len(designs)} {tuple(d.as_array())} valid={res.valid} {times[-1]:.3f} s "
+        print(f"{i + 1:3d}/{len(designs)} {[round(float(v), 3) for v in d.as_array()]} valid={res.valid} {times[-1]:.3f} s "
               f"({res.generations} generations)")
     times.sort()
     print(json.dumps({"median_solve_s": round(statistics.median(times), 4),
