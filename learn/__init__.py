@@ -1,1 +1,6 @@
-"""learn package."""
+"""Design-aware PPO for the quadruped: training loop, grid-adaptive command curriculum, checkpoints,
+export (TorchScript, ONNX, contract.json) and a plain-MuJoCo runner for exported policies.
+
+Heavy modules (torch, mujoco) load on use: `from learn.train import Trainer`, `from learn.export
+import export_checkpoint`, `from learn.runner import ContractPolicyRunner`.
+"""

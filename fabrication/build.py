@@ -1,0 +1,166 @@
+"""Everything a fabricator needs for one design, built in memory and then moved into place.
+
+`build_outputs` returns the files (bytes + role); `write_outputs` writes them into a
+temporary folder beside the target and renames it into place (or, into an existing
+non-empty folder, replaces file by file and writes `manifest.json` last), so a crash never
+leaves a half-written set. Nothing touches the disk before every file has been built.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from laminate.errors import InputError
+from laminate.mass import leg_mass_properties
+from laminate.materials import paper_stack
+from laminate.parts import PartsConfig, leg_parts
+from laminate.prbm_check import PrbmLimits, check_leg
+
+from .bom import build_bom
+from .config import FabConfig
+from .drawing import leg_drawing_png
+from .files import dxf_bytes, ops_vertices_mm, preview_png, svg_text
+from .plan import plan_markdown
+from .printed import PrintConfig, printed_parts
+from .sheet import OPERATIONS, RELEASE_OPERATIONS, build_layout
+
+
+@dataclass(frozen=True)
+class OutputFile:
+    path: str
+    role: str
+    data: bytes
+
+
+def design_label(leg) -> str:
+    d = leg.design
+    return (f"d=[{d.travel_offset:g}, {d.travel_length:g}, {d.input_range:g}, {d.parallel_stiffness:g}, "
+            f"{d.series_stiffness:g}]")
+
+
+def build_outputs(leg, fab: FabConfig = FabConfig(), parts_config: PartsConfig = PartsConfig(),
+                  print_config: PrintConfig = PrintConfig(), stack=None, limits: PrbmLimits = PrbmLimits(),
+                  previews: bool = True) -> tuple[list[OutputFile], dict]:
+    """All output files of one leg design (nothing written), and a summary for reports."""
+    stack = stack if stack is not None else paper_stack()
+    label = design_label(leg)
+    lp = leg_parts(leg, stack, parts_config)
+    layout = build_layout(lp, fab, label=label)
+    files: list[OutputFile] = []
+    W, H = layout.panel_size_m
+    for s in layout.sheets:
+        stem = f"{s.index + 1:02d}_{s.name}"
+        verts = ops_vertices_mm(s.ops)
+        title = f"layer {s.index + 1}/{len(layout.sheets)} {s.name} {s.layer.thickness_m * 1e3:.3g} mm {label}"
+        dxf = dxf_bytes(verts, OPERATIONS, title)
+        files.append(OutputFile(f"{stem}.dxf", f"cut file, layer {s.index + 1} ({s.name}), DXF mm", dxf))
+        files.append(OutputFile(f"{stem}.svg", f"cut file, layer {s.index + 1} ({s.name}), SVG mm",
+                                svg_text(verts, OPERATIONS, W, H, title).encode()))
+        if previews:
+            files.append(OutputFile(f"{stem}.png", f"preview of layer {s.index + 1} rendered from its DXF",
+                                    preview_png(dxf, title)))
+    rverts = ops_vertices_mm(layout.release_ops)
+    rdxf = dxf_bytes(rverts, RELEASE_OPERATIONS, f"release cut {label}")
+    files.append(OutputFile("release.dxf", "release cut through the laminated stack (frees every tab), DXF mm", rdxf))
+    files.append(OutputFile("release.svg", "release cut, SVG mm",
+                            svg_text(rverts, RELEASE_OPERATIONS, W, H, f"release cut {label}").encode()))
+    if previews:
+        files.append(OutputFile("release.png", "preview of the release cut rendered from its DXF",
+                                preview_png(rdxf, f"release cut {label}")))
+        files.append(OutputFile("leg.png", "drawing of the assembled leg (strips edge-on, hinges, femur)",
+                                leg_drawing_png(lp, label)))
+    printed = printed_parts(lp, print_config)
+    for p in printed:
+        files.append(OutputFile(f"{p.name}.stl", f"printed part {p.name} x {fab.copies}, STL mm", p.stl()))
+        files.append(OutputFile(f"{p.name}.3mf", f"printed part {p.name} x {fab.copies}, 3MF mm", p.threemf()))
+    bom = build_bom(layout, sum(p.mass_kg for p in printed))
+    files.append(OutputFile("bom.csv", "bill of materials, CSV", bom.csv().encode()))
+    files.append(OutputFile("bom.md", "bill of materials, Markdown", bom.markdown(f"Bill of materials, {label}").encode()))
+    prbm = check_leg(leg, stack, limits, lp)
+    mass = leg_mass_properties(leg, stack, parts_config)
+    files.append(OutputFile("mass.json", "mass, centre of mass and inertia of every part (SI, leg frame)",
+                            json.dumps({k: v.to_json() for k, v in mass.items()}, indent=1).encode()))
+    plan_files = files + [OutputFile("plan.md", "fabrication plan: steps, machines, times, fume warning", b""),
+                          OutputFile("manifest.json", "this list of files with their roles", b"")]
+    files.append(OutputFile("plan.md", "fabrication plan: steps, machines, times, fume warning",
+                            plan_markdown(leg, layout, bom, printed, prbm, plan_files, label).encode()))
+    summary = {
+        "design": leg.design.as_dict(), "shape": leg.shape.as_dict(), "valid": bool(leg.valid),
+        "panel_mm": [round(W * 1e3, 2), round(H * 1e3, 2)],
+        "sheet_mm": [fab.sheet_width_m * 1e3, fab.sheet_height_m * 1e3], "kerf_mm": fab.kerf_m * 1e3,
+        "copies": fab.copies, "legs": fab.legs, "spares": fab.spares,
+        "layers": [{"index": s.index + 1, "name": s.name, "material": s.layer.material.name,
+                    "thickness_mm": round(s.layer.thickness_m * 1e3, 6), "cut_length_m": round(s.cut_length_m(), 4)}
+                   for s in layout.sheets],
+        "placements": [{"part": p.part, "copy": p.copy, "matrix_m": list(p.matrix)} for p in layout.nest.placements],
+        "tabs": len(layout.supports),
+        "printed_mass_g_per_leg": round(sum(p.mass_kg for p in printed) * 1e3, 3),
+        "laminate_mass_g_per_leg": round(sum(v.mass_kg for v in mass.values()) * 1e3, 3),
+        "bom_total_usd": round(bom.total_usd, 2), "legs_share": round(bom.legs_share, 5),
+        "prbm_ok": prbm.ok, "fab_config": asdict(fab),
+    }
+    manifest = dict(summary, files=[{"path": f.path, "role": f.role, "bytes": len(f.data),
+                                     "sha256": hashlib.sha256(f.data).hexdigest()} for f in files])
+    manifest["files"].append({"path": "manifest.json", "role": "this list of files with their roles"})
+    files.append(OutputFile("manifest.json", "this list of files with their roles",
+                            (json.dumps(manifest, indent=1) + "\n").encode()))
+    return files, summary
+
+
+def check_out_dir(path: str | Path) -> Path:
+    """Fail early (before any work) if `path` cannot become a folder we can write to."""
+    path = Path(path)
+    if path.exists():
+        if not path.is_dir():
+            raise InputError(f"--out: {path} exists and is not a folder")
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise InputError(f"--out: folder {path} is not writable")
+        return path
+    parent = path.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"--out: cannot create {path}: {parent} is not writable")
+    return path
+
+
+def write_outputs(files: list[OutputFile], out_dir: str | Path) -> Path:
+    """Write the files so that `out_dir` never holds a partial set (module docstring)."""
+    out = check_out_dir(out_dir)
+    out.absolute().parent.mkdir(parents=True, exist_ok=True)
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.absolute().parent))
+    except OSError as e:
+        raise InputError(f"--out: cannot write next to {out} ({e.strerror})") from None
+    try:
+        for f in files:
+            with open(tmp / f.path, "wb") as fh:
+                fh.write(f.data)
+                fh.flush()
+                os.fsync(fh.fileno())
+        if not out.exists() or (out.is_dir() and not any(out.iterdir())):
+            if out.exists():
+                out.rmdir()
+            mask = os.umask(0)
+            os.umask(mask)
+            os.chmod(tmp, 0o777 & ~mask)
+            os.rename(tmp, out)
+            return out
+        manifest = [f for f in files if f.path == "manifest.json"]
+        for f in [f for f in files if f.path != "manifest.json"] + manifest:
+            os.replace(tmp / f.path, out / f.path)
+        return out
+    except OSError as e:
+        raise InputError(f"--out: writing {out} failed ({e.strerror})") from None
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+__all__ = ["OutputFile", "build_outputs", "write_outputs", "check_out_dir", "design_label"]

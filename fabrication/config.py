@@ -1,0 +1,55 @@
+"""Fabrication settings: laser kerf, sheet, nesting spacing, support tabs, alignment pins (SI)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from laminate.errors import InputError
+
+# Epilog Fusion M2 40 engraving area, 40" x 28" (fabrication.md; check your unit's manual).
+EPILOG_FUSION_M2_40_M = (1016e-3, 711e-3)
+
+
+@dataclass(frozen=True)
+class FabConfig:
+    kerf_m: float = 0.1e-3  # laser kerf; outlines are offset by half of it
+    sheet_width_m: float = EPILOG_FUSION_M2_40_M[0]
+    sheet_height_m: float = EPILOG_FUSION_M2_40_M[1]
+    legs: int = 4
+    spares: int = 0  # extra legs nested on the same panel
+    moat_m: float = 1.5e-3  # cleared ring around every part; the support tabs bridge it
+    web_m: float = 3e-3  # sheet left between two parts' moats (holds the parts)
+    margin_m: float = 10e-3  # panel border around the nest: alignment pins and the label live here
+    tab_width_m: float = 1.0e-3  # support tab (bridge) width
+    tab_spacing_m: float = 45e-3  # at most this far between tabs along a part's side
+    pin_diameter_m: float = 5e-3  # alignment pins through every layer
+    label_height_m: float = 3e-3  # engraved layer label
+    release_clearance_m: float = 0.5e-3  # the release loop is this much wider than a tab on each side
+
+    def __post_init__(self):
+        for name in ("sheet_width_m", "sheet_height_m", "moat_m", "web_m", "margin_m", "tab_width_m",
+                     "tab_spacing_m", "pin_diameter_m", "label_height_m", "release_clearance_m"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and v > 0):
+                raise InputError(f"fab config: {name} must be > 0, got {v}")
+        if not 0 <= self.kerf_m < 0.5e-3:
+            raise InputError(f"--kerf-mm: must be in [0, 0.5) mm, got {self.kerf_m * 1e3:g}")
+        if self.kerf_m >= self.moat_m / 2:
+            raise InputError(f"--kerf-mm: {self.kerf_m * 1e3:g} mm is too wide for the {self.moat_m * 1e3:g} mm moat")
+        if int(self.legs) != self.legs or self.legs < 1:
+            raise InputError(f"--legs: must be a whole number >= 1, got {self.legs}")
+        if int(self.spares) != self.spares or self.spares < 0:
+            raise InputError(f"--spares: must be a whole number >= 0, got {self.spares}")
+        if self.margin_m < self.pin_diameter_m + 4e-3:
+            raise InputError(f"fab config: margin_m must leave room for the {self.pin_diameter_m * 1e3:g} mm pins")
+
+    @property
+    def copies(self) -> int:
+        return int(self.legs + self.spares)
+
+    @property
+    def part_spacing_m(self) -> float:
+        return 2 * self.moat_m + self.web_m
+
+
+__all__ = ["FabConfig", "EPILOG_FUSION_M2_40_M"]

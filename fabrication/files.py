@@ -1,0 +1,190 @@
+"""Cut files: DXF (mm, closed LWPOLYLINEs with bulge arcs, one layer per operation) and SVG (mm),
+and PNG previews rendered by reading the DXF back.
+
+Only plain entities are written (LWPOLYLINE on named layers with ACI colours, no blocks,
+splines, text or hatches), so LightBurn, Inkscape, LibreCAD and Epilog's driver read them.
+Millimetres appear here only, at the file edge.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+
+import numpy as np
+
+from .arcs import bulge_arc, flatten, ring_to_bulges
+
+MM = 1e3
+ARC_TOL_MM = 1e-4
+ACI_RGB = {1: (255, 0, 0), 2: (255, 255, 0), 3: (0, 170, 0), 4: (0, 170, 200), 5: (0, 0, 255), 6: (200, 0, 200),
+           7: (0, 0, 0)}
+
+
+def ring_vertices_mm(ring, arcs: bool = True) -> list[tuple[float, float, float]]:
+    pts = np.asarray(ring) * MM
+    if not arcs:
+        pts = pts[:-1] if len(pts) > 1 and np.allclose(pts[0], pts[-1]) else pts
+        return [(float(x), float(y), 0.0) for x, y in pts]
+    return ring_to_bulges(pts, ARC_TOL_MM)
+
+
+def ops_vertices_mm(ops: dict, straight: tuple = ("ENGRAVE_LABEL",)) -> dict:
+    """Every ring of every operation as (x, y, bulge) vertices in mm (arcs restored)."""
+    return {op: [v for v in (ring_vertices_mm(r, op not in straight) for r in rings) if len(v) >= 2]
+            for op, rings in ops.items()}
+
+
+def dxf_bytes(ops_mm: dict, colours: dict, title: str = "") -> bytes:
+    """A DXF (R2010, $INSUNITS = 4 mm) with one layer per operation holding closed LWPOLYLINEs.
+
+    `ops_mm`: operation -> list of (x, y, bulge) vertex lists in mm (see `ops_vertices_mm`)."""
+    import ezdxf
+    from ezdxf import units
+
+    doc = ezdxf.new("R2010", setup=False)
+    doc.units = units.MM
+    doc.header["$INSUNITS"] = 4
+    doc.header["$MEASUREMENT"] = 1
+    doc.header["$LUNITS"] = 2
+    msp = doc.modelspace()
+    for op, colour in colours.items():
+        if colour == 0:
+            raise ValueError(f"operation {op}: colour 0 (BYBLOCK) is not allowed")
+        doc.layers.add(op, color=colour)
+    for op, loops in ops_mm.items():
+        for verts in loops:
+            msp.add_lwpolyline(verts, format="xyb", close=True, dxfattribs={"layer": op, "color": 256})
+    if title:
+        doc.header["$PROJECTNAME"] = title[:250]
+    stream = io.StringIO()
+    doc.write(stream)
+    return stream.getvalue().encode("utf-8")
+
+
+def read_dxf(data: bytes):
+    import ezdxf
+
+    return ezdxf.read(io.StringIO(data.decode("utf-8")))
+
+
+def dxf_loops(data: bytes) -> dict[str, list[np.ndarray]]:
+    """Every LWPOLYLINE of a DXF as a flattened closed loop in mm, keyed by DXF layer."""
+    doc = read_dxf(data)
+    out: dict[str, list[np.ndarray]] = {}
+    for e in doc.modelspace().query("LWPOLYLINE"):
+        verts = [tuple(v) for v in e.get_points(format="xyb")]
+        out.setdefault(e.dxf.layer, []).append(flatten(verts))
+    return out
+
+
+def svg_text(ops_mm: dict, colours: dict, width_m: float, height_m: float, title: str = "") -> str:
+    """SVG in mm (width/height in mm, mm viewBox), no fill, hairline strokes in the operation colour."""
+    W, H = width_m * MM, height_m * MM
+    lines = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        f'<svg xmlns="http://www.w3.org/2000/svg" version="1.1" width="{W:.3f}mm" height="{H:.3f}mm" '
+        f'viewBox="0 0 {W:.3f} {H:.3f}">',
+        f"<title>{_xml(title)}</title>",
+    ]
+    for op, loops in ops_mm.items():
+        r, g, b = ACI_RGB.get(colours[op], (0, 0, 0))
+        lines.append(f'<g id="{op}" fill="none" stroke="rgb({r},{g},{b})" stroke-width="0.01">')
+        for verts in loops:
+            d = [f"M {verts[0][0]:.4f} {H - verts[0][1]:.4f}"]
+            for i, (x0, y0, bulge) in enumerate(verts):
+                x1, y1, _ = verts[(i + 1) % len(verts)]
+                if abs(bulge) < 1e-12:
+                    d.append(f"L {x1:.4f} {H - y1:.4f}")
+                else:
+                    _, rad, _, sweep = bulge_arc((x0, y0), (x1, y1), bulge)
+                    large = 1 if abs(sweep) > math.pi else 0
+                    sweep_flag = 0 if sweep > 0 else 1  # y is flipped in SVG
+                    d.append(f"A {rad:.4f} {rad:.4f} 0 {large} {sweep_flag} {x1:.4f} {H - y1:.4f}")
+            d.append("Z")
+            lines.append(f'<path d="{" ".join(d)}"/>')
+        lines.append("</g>")
+    lines.append("</svg>")
+    return "\n".join(lines) + "\n"
+
+
+def _xml(s: str) -> str:
+    return s.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+
+
+def iter_lwpolylines(data: bytes):
+    """(layer, [(x, y, bulge), ...]) of every LWPOLYLINE, read straight from the DXF group codes.
+
+    A small reader for previews (the tests check it against ezdxf's own reading)."""
+    lines = data.decode("utf-8").splitlines()
+    pairs = zip(lines[0::2], lines[1::2])
+    layer, verts, inside = None, None, False
+    for code, value in pairs:
+        code = code.strip()
+        if code == "0":
+            if inside and verts:
+                yield layer, verts
+            inside = value.strip() == "LWPOLYLINE"
+            layer, verts = None, [] if inside else None
+        elif inside:
+            if code == "8":
+                layer = value.strip()
+            elif code == "10":
+                verts.append([float(value), 0.0, 0.0])
+            elif code == "20":
+                verts[-1][1] = float(value)
+            elif code == "42":
+                verts[-1][2] = float(value)
+    if inside and verts:
+        yield layer, verts
+
+
+def layer_colours(data: bytes) -> dict[str, int]:
+    """DXF layer name -> ACI colour, from the LAYER table."""
+    lines = data.decode("utf-8").splitlines()
+    out, name, in_layer = {}, None, False
+    for code, value in zip(lines[0::2], lines[1::2]):
+        code, value = code.strip(), value.strip()
+        if code == "0":
+            in_layer, name = value == "LAYER", None
+        elif in_layer and code == "2":
+            name = value
+        elif in_layer and code == "62" and name:
+            out[name] = abs(int(value))
+    return out
+
+
+def preview_png(dxf: bytes, title: str, px_per_mm: float = 4.0) -> bytes:
+    """Render a cut file by reading its DXF back: what the laser will see, colour by operation."""
+    from PIL import Image, ImageDraw
+
+    loops = [(layer, flatten(v)) for layer, v in iter_lwpolylines(dxf)]
+    used = {layer for layer, _ in loops}
+    colours = {k: v for k, v in layer_colours(dxf).items() if k in used}
+    allp = np.vstack([p for _, p in loops]) if loops else np.zeros((1, 2))
+    x0, y0 = allp.min(0) - 2.0
+    x1, y1 = allp.max(0) + 2.0
+    top = 22  # title band (px)
+    legend_h = 14 * max(1, len(colours)) + 6
+    w = int((x1 - x0) * px_per_mm) + 1
+    h = int((y1 - y0) * px_per_mm) + 1
+    img = Image.new("RGB", (max(w, 420), h + top + legend_h), "white")
+    draw = ImageDraw.Draw(img)
+    for layer, pts in loops:
+        xy = [((x - x0) * px_per_mm, top + (y1 - y) * px_per_mm) for x, y in pts]
+        draw.line(xy, fill=ACI_RGB.get(colours.get(layer, 7), (0, 0, 0)), width=1)
+    draw.text((4, 4), f"{title}   ({x1 - x0 - 4:.0f} x {y1 - y0 - 4:.0f} mm, grid 10 mm)", fill=(0, 0, 0))
+    for k in range(int((x1 - x0) // 10) + 1):  # 10 mm ticks along the bottom edge
+        x = k * 10 * px_per_mm
+        draw.line([(x, top + h), (x, top + h + (6 if k % 5 == 0 else 3))], fill=(90, 90, 90))
+    for k, (name, aci) in enumerate(colours.items()):
+        y = top + h + 8 + 14 * k
+        draw.line([(6, y + 6), (30, y + 6)], fill=ACI_RGB.get(aci, (0, 0, 0)), width=2)
+        draw.text((36, y), f"{name} (colour {aci})", fill=(0, 0, 0))
+    out = io.BytesIO()
+    img.save(out, format="PNG", optimize=False)
+    return out.getvalue()
+
+
+__all__ = ["dxf_bytes", "read_dxf", "dxf_loops", "svg_text", "preview_png", "ring_vertices_mm", "ops_vertices_mm",
+           "iter_lwpolylines", "layer_colours", "ACI_RGB"]

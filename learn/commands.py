@@ -1,0 +1,123 @@
+"""`legs train`, `legs export`, `legs play` (registered by laminate.cli); heavy imports stay inside."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from laminate.errors import InputError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("train", help="train the design-aware locomotion policy (PPO + command curriculum)")
+    p.add_argument("--preset", default="quick",
+                   help="quick (2-core CPU), paper (Table 4) or a JSON file of settings (default quick)")
+    p.add_argument("--out", required=True, metavar="DIR", help="run folder: checkpoint, TensorBoard logs, metrics")
+    p.add_argument("--resume", action="store_true", help="continue the run in DIR from its last checkpoint")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a setting (repeatable), e.g. --set num_envs=64 --set env.NAME=VALUE")
+    p.add_argument("--updates", type=int, default=None, metavar="N",
+                   help="stop after N more updates (default: run to max_updates)")
+    p.add_argument("--print-config", action="store_true", help="print the resolved settings as JSON and exit")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("curves", help="plot a training run's curves (reward, tracking, curriculum, PPO) to a PNG")
+    p.add_argument("run", metavar="RUN_DIR")
+    p.add_argument("--out", required=True, metavar="FILE.png")
+    p.set_defaults(func=cmd_curves)
+
+    p = sub.add_parser("export", help="export a checkpoint's policy: ONNX, TorchScript and contract.json")
+    p.add_argument("checkpoint", metavar="CHECKPOINT",
+                   help="checkpoint file or run folder, or 'shipped' for the policy that ships with the package")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("play", help="run a policy on one leg design in the viewer, or write a video")
+    p.add_argument("policy", metavar="CHECKPOINT_OR_DIR", help="checkpoint, run folder, exported folder or 'shipped'")
+    for name, meta, text in (("travel_offset", "TRAVEL_OFFSET", "hip to retracted foot l_oe' (m)"),
+                             ("travel_length", "TRAVEL_LENGTH", "foot stroke l_ee' (m)"),
+                             ("input_range", "INPUT_RANGE", "knee rotation for the full stroke (rad)"),
+                             ("parallel_stiffness", "KP", "parallel stiffness k_p (N·m/rad)"),
+                             ("series_stiffness", "KS", "series stiffness k_s (N·m/rad)")):
+        p.add_argument(name, metavar=meta, help=text)
+    p.add_argument("--vx", type=float, default=0.0, help="commanded forward velocity (m/s)")
+    p.add_argument("--wz", type=float, default=0.0, help="commanded yaw rate (rad/s)")
+    p.add_argument("--duration", type=float, default=5.0, help="seconds to run (default 5)")
+    p.add_argument("--video", metavar="FILE.mp4", default=None, help="write a video instead of opening the viewer")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=cmd_play)
+
+
+def resolve_config(preset: str, overrides, out: str | Path, resume: bool):
+    """The settings of a new run (preset + overrides) or of a resumed one (its saved settings + overrides)."""
+    from .checkpoint import CHECKPOINT_NAME, load_checkpoint
+    from .config import TrainConfig, apply_overrides, load_preset
+
+    if resume:
+        path = Path(out) / CHECKPOINT_NAME
+        if not path.exists():
+            raise InputError(f"--resume: {path} does not exist; start without --resume")
+        saved = TrainConfig.from_dict(load_checkpoint(path)["config"], "checkpoint config")
+        return apply_overrides(saved, overrides)
+    config = apply_overrides(load_preset(preset), overrides)
+    if config.designs:  # a resumed run may start in another folder
+        import dataclasses
+        path = Path(config.designs).expanduser().resolve()
+        if not path.is_file():
+            raise InputError(f"--set designs: {config.designs} is not a file")
+        config = dataclasses.replace(config, designs=str(path))
+    return config
+
+
+def cmd_train(args) -> int:
+    config = resolve_config(args.preset, args.overrides, args.out, args.resume)
+    if args.print_config:
+        print(config.to_json(), end="")
+        return 0
+    if args.updates is not None and args.updates < 1:
+        raise InputError(f"--updates: must be >= 1, got {args.updates}")
+    from .train import Trainer
+
+    trainer = Trainer(config, args.out, resume=args.resume)
+    print(f"legs train: {config.task}, {config.num_envs} envs x {config.num_steps} steps, "
+          f"{trainer.curriculum.num_delegates} delegates, device {trainer.device}, {trainer.threads} torch threads; "
+          f"update {trainer.update}/{config.max_updates} -> {Path(args.out)}", flush=True)
+    try:
+        trainer.run(args.updates)
+    except KeyboardInterrupt:
+        trainer.close()
+        from .checkpoint import load_checkpoint
+        saved = load_checkpoint(trainer.checkpoint_path)["update"] if trainer.checkpoint_path.exists() else 0
+        print(f"legs train: interrupted; continue from the checkpoint of update {saved} with "
+              f"`legs train --out {args.out} --resume`", file=sys.stderr)
+        return 130
+    trainer.close()
+    print(f"legs train: checkpoint {trainer.checkpoint_path} at update {trainer.update}; "
+          f"export with `legs export {args.out} --out DIR`")
+    return 0
+
+
+def cmd_curves(args) -> int:
+    from .curves import plot_curves
+
+    print(plot_curves(args.run, args.out))
+    return 0
+
+
+def cmd_export(args) -> int:
+    from .export import export_checkpoint, export_shipped
+
+    if args.checkpoint == "shipped" and not Path("shipped").exists():
+        files = export_shipped(args.out)
+        print(json.dumps({"files": files}))
+        return 0
+    result = export_checkpoint(args.checkpoint, args.out)
+    print(json.dumps(result))
+    return 0
+
+
+def cmd_play(args) -> int:
+    from .play import play
+
+    return play(args)

@@ -1,0 +1,278 @@
+"""Training configuration: one frozen dataclass, presets stored as JSON files, `--set key=value` overrides.
+
+The defaults are the paper's Table 4 (`paper` preset); `quick` keeps the same algorithm with fewer
+environments, delegates and samples per update so that it runs on a 2-core CPU.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import typing
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+from laminate.errors import InputError
+
+PRESET_DIR = Path(__file__).with_name("presets")
+TASKS = ("locomotion", "toy")
+DEVICES = ("auto", "cpu", "cuda")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything that defines a training run; saved in every checkpoint so a resume uses the same."""
+
+    # task and environment
+    task: str = "locomotion"  # "locomotion" (simulate.env.LocomotionEnv) or "toy" (learn.toy point mass)
+    designs: str = ""  # CSV of designs to train on; "" = the environment's default design set
+    num_envs: int = 1024
+    env: tuple = ()  # EnvConfig overrides as ((name, value), ...); set with --set env.NAME=VALUE
+    # PPO (Table 4)
+    num_steps: int = 50  # environment steps per update (per env)
+    max_updates: int = 63000
+    num_minibatches: int = 5
+    num_epochs: int = 5
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_coef: float = 0.2
+    policy_coef: float = 1.0
+    value_coef: float = 0.5
+    clip_value_loss: bool = True
+    entropy_coef: float = 0.01
+    normalise_advantages: bool = True
+    max_grad_norm: float = 0.5
+    # adaptive learning rate from the KL (published code)
+    learning_rate: float = 1e-3
+    adaptive_lr: bool = True
+    desired_kl: float = 0.01
+    lr_factor: float = 1.5
+    lr_min: float = 1e-5
+    lr_max: float = 1e-2
+    # networks
+    hidden_sizes: tuple = (512, 256, 128)
+    init_log_std: float = 0.0
+    # curriculum (Algorithm 2)
+    num_delegates: int = 10
+    cell_vx: float = 0.2  # m/s
+    cell_wz: float = 0.2  # rad/s
+    ema_alpha: float = 0.2
+    max_vx: float = 1.6  # grid bounds, m/s
+    max_wz: float = 1.6  # rad/s
+    # run
+    seed: int = 0
+    device: str = "auto"
+    torch_threads: int = 0  # 0: one per core but one, at most 4 (1 on a 2-core machine)
+    checkpoint_every: int = 50  # updates
+    log_every: int = 1  # updates between console lines
+
+    def __post_init__(self):
+        object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
+        object.__setattr__(self, "env", tuple(sorted((str(k), v) for k, v in dict(self.env).items())))
+        if self.task not in TASKS:
+            raise InputError(f"task: expected one of {', '.join(TASKS)}, got {self.task!r}")
+        if self.device not in DEVICES:
+            raise InputError(f"device: expected one of {', '.join(DEVICES)}, got {self.device!r}")
+        for name in ("num_envs", "num_steps", "max_updates", "num_minibatches", "num_epochs", "num_delegates",
+                     "checkpoint_every", "log_every"):
+            if getattr(self, name) < 1:
+                raise InputError(f"{name}: must be >= 1, got {getattr(self, name)}")
+        if self.torch_threads < 0:
+            raise InputError(f"torch_threads: must be >= 0, got {self.torch_threads}")
+        if self.num_minibatches > self.num_envs * self.num_steps:
+            raise InputError(f"num_minibatches: must be <= num_envs·num_steps = {self.num_envs * self.num_steps}")
+        if not self.hidden_sizes or min(self.hidden_sizes) < 1:
+            raise InputError(f"hidden_sizes: expected positive layer sizes, got {self.hidden_sizes}")
+        for name in ("gamma", "gae_lambda", "ema_alpha"):
+            if not 0.0 < getattr(self, name) <= 1.0:
+                raise InputError(f"{name}: must be in (0, 1], got {getattr(self, name)}")
+        for name in ("clip_coef", "learning_rate", "desired_kl", "lr_min", "lr_max", "max_grad_norm", "cell_vx",
+                     "cell_wz", "max_vx", "max_wz"):
+            if not getattr(self, name) > 0.0:
+                raise InputError(f"{name}: must be > 0, got {getattr(self, name)}")
+        for name in ("policy_coef", "value_coef", "entropy_coef"):
+            if getattr(self, name) < 0.0:
+                raise InputError(f"{name}: must be >= 0, got {getattr(self, name)}")
+        if self.lr_factor <= 1.0:
+            raise InputError(f"lr_factor: must be > 1, got {self.lr_factor}")
+        if not self.lr_min <= self.learning_rate <= self.lr_max:
+            raise InputError(f"learning_rate: must lie in [lr_min, lr_max] = [{self.lr_min}, {self.lr_max}], "
+                             f"got {self.learning_rate}")
+
+    # -- derived values ------------------------------------------------------------------------------
+    @property
+    def batch_size(self) -> int:
+        return self.num_envs * self.num_steps
+
+    @property
+    def tracking_threshold(self) -> float:
+        """r_th of Algorithm 2 on the episode score the environments report, the mean of the unweighted
+        tracking value exp(−25·(Δv_x² + Δw_z²)): exp(−25·(0.1² + 0.1²)) ≈ 0.6065. On the weighted reward
+        (weight 2) that is platform.md's 2·exp(−25·(0.1² + 0.1²)) ≈ 1.2131: the same test."""
+        return math.exp(-25.0 * ((0.5 * self.cell_vx) ** 2 + (0.5 * self.cell_wz) ** 2))
+
+    @property
+    def env_overrides(self) -> dict:
+        return dict(self.env)
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["hidden_sizes"] = list(self.hidden_sizes)
+        d["env"] = dict(self.env)
+        return d
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2, sort_keys=False) + "\n"
+
+    @classmethod
+    def from_dict(cls, d: dict, source: str = "config") -> "TrainConfig":
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise InputError(f"{source}: unknown key(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
+        values = {}
+        for f in fields(cls):
+            if f.name in d:
+                values[f.name] = _coerce(f.name, _field_type(f), d[f.name], source)
+        return cls(**values)
+
+
+def _field_type(f: dataclasses.Field):
+    return typing.get_type_hints(TrainConfig)[f.name]
+
+
+def _coerce(name: str, kind, value, source: str = "--set"):
+    """Convert a JSON value or a command-line string to the field's type, or raise InputError."""
+    where = f"{source}: {name}"
+    if kind is bool:
+        if isinstance(value, bool):
+            return value
+        text = str(value).strip().lower()
+        if text in ("1", "true", "yes", "on"):
+            return True
+        if text in ("0", "false", "no", "off"):
+            return False
+        raise InputError(f"{where}: expected true or false, got {value!r}")
+    if kind is int:
+        if isinstance(value, bool):
+            raise InputError(f"{where}: expected an integer, got {value!r}")
+        try:
+            f = float(value)
+        except (TypeError, ValueError):
+            raise InputError(f"{where}: expected an integer, got {value!r}") from None
+        if not math.isfinite(f) or f != int(f):
+            raise InputError(f"{where}: expected an integer, got {value!r}")
+        return int(f)
+    if kind is float:
+        try:
+            f = float(value)
+        except (TypeError, ValueError):
+            raise InputError(f"{where}: expected a number, got {value!r}") from None
+        if not math.isfinite(f):
+            raise InputError(f"{where}: expected a finite number, got {value!r}")
+        return f
+    if kind is str:
+        return str(value)
+    if name == "hidden_sizes":
+        items = value.split(",") if isinstance(value, str) else list(value)
+        try:
+            return tuple(int(str(v).strip()) for v in items if str(v).strip())
+        except ValueError:
+            raise InputError(f"{where}: expected comma-separated layer sizes like 512,256,128, got {value!r}") from None
+    if name == "env":
+        if not isinstance(value, dict):
+            raise InputError(f"{where}: expected an object of EnvConfig fields, got {value!r}")
+        return tuple(value.items())
+    raise InputError(f"{where}: cannot set this key")  # pragma: no cover - every field type is handled
+
+
+def preset_names() -> list[str]:
+    return sorted(p.stem for p in PRESET_DIR.glob("*.json"))
+
+
+def load_preset(name_or_path: str) -> TrainConfig:
+    """A preset by name (`quick`, `paper`) or a JSON file of TrainConfig keys (missing keys keep defaults)."""
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = PRESET_DIR / f"{name_or_path}.json"
+        if not path.exists():
+            raise InputError(f"--preset: unknown preset {name_or_path!r}; known: {', '.join(preset_names())} "
+                             "or a .json file")
+    try:
+        data = json.loads(path.read_text())
+    except OSError as e:
+        raise InputError(f"--preset: cannot read {path} ({e.strerror})") from None
+    except json.JSONDecodeError as e:
+        raise InputError(f"--preset: {path} is not valid JSON ({e.msg} at line {e.lineno})") from None
+    if not isinstance(data, dict):
+        raise InputError(f"--preset: {path} must hold a JSON object of TrainConfig keys")
+    data.pop("_comment", None)
+    return TrainConfig.from_dict(data, source=str(path))
+
+
+def apply_overrides(config: TrainConfig, assignments: list[str] | tuple[str, ...]) -> TrainConfig:
+    """Apply `key=value` strings (and `env.NAME=value` for the environment's options) to a config."""
+    hints = typing.get_type_hints(TrainConfig)
+    changes: dict = {}
+    env_raw: dict = {}
+    for item in assignments or ():
+        if "=" not in item:
+            raise InputError(f"--set: expected key=value, got {item!r}")
+        key, value = (s.strip() for s in item.split("=", 1))
+        if key.startswith("env.") and len(key) > 4:
+            env_raw[key[4:]] = value
+            continue
+        if key not in hints or key == "env":
+            raise InputError(f"--set: unknown key {key!r}; known: {', '.join(sorted(k for k in hints if k != 'env'))}"
+                             ", env.NAME")
+        changes[key] = _coerce(key, hints[key], value)
+    if env_raw:
+        task = changes.get("task", config.task)
+        env = dict(config.env)
+        schema = env_schema(task)
+        for name, value in env_raw.items():
+            if name == "num_envs":
+                raise InputError("--set env.num_envs: the number of environments is the training setting num_envs")
+            if schema is not None and name.split(".")[0] not in schema:
+                raise InputError(f"--set: unknown environment key env.{name} for task {task}; known: "
+                                 f"{', '.join('env.' + k for k in sorted(schema))}")
+            kind = schema.get(name) if schema is not None else None
+            env[name] = _coerce(f"env.{name}", kind, value) if kind in (bool, int, float, str) else _guess(value)
+        if task == "locomotion" and schema is not None:
+            check_env_overrides(env)
+        changes["env"] = tuple(env.items())
+    return dataclasses.replace(config, **changes)
+
+
+def env_schema(task: str) -> dict | None:
+    """{option: type} of the environment a task builds (None when it cannot be imported here)."""
+    if task == "toy":
+        import inspect
+
+        from .toy import PointMassEnv
+        params = inspect.signature(PointMassEnv.__init__).parameters
+        return {n: type(p.default) for n, p in params.items()
+                if n not in ("self", "num_envs", "seed", "design_set") and p.default is not inspect.Parameter.empty}
+    try:
+        from simulate.env import EnvConfig
+    except ImportError:
+        return None
+    hints = typing.get_type_hints(EnvConfig)
+    return {f.name: hints.get(f.name) for f in fields(EnvConfig)}
+
+
+def check_env_overrides(overrides: dict) -> None:
+    """Raise InputError unless simulate.env.EnvConfig accepts these overrides (nested `group.name` too)."""
+    from simulate.env import EnvConfig
+    try:
+        EnvConfig().with_overrides(overrides)
+    except TypeError as e:
+        raise InputError(f"--set env: {e}") from None
+
+
+def _guess(value: str):
+    try:
+        return json.loads(value)
+    except json.JSONDecodeError:
+        return value

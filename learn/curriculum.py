@@ -1,0 +1,171 @@
+"""The grid-adaptive velocity-command curriculum of the paper (Algorithm 2), one grid per delegate.
+
+Designs are grouped by k-means over their normalised design vectors; each group (a delegate) owns a
+grid of command cells of cell_vx × cell_wz, starting with the cell (0, 0). Every finished episode
+updates its cell's exponential moving average of the episode's mean tracking reward (unweighted,
+exp(−25·(Δv_x² + Δw_z²)), 0 for a terminated episode); when the EMA exceeds the threshold
+r_th = exp(−25·‖cell/2‖²) ≈ 0.6065 (platform.md's 1.2131 on the ×2 weighted reward), the cell's four neighbours and their reflections about both axes join
+the grid. A resetting environment gets a cell uniformly from its delegate's grid and a command
+uniformly inside that cell.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# The 4-neighbour offsets (rows of I2 and −I2) and the reflections T about both axes.
+NEIGHBOUR_OFFSETS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]])
+REFLECTIONS = np.array([[1, 1], [-1, 1], [1, -1], [-1, -1]])
+
+
+def kmeans(points: np.ndarray, k: int, seed: int = 0, restarts: int = 10, max_iter: int = 100):
+    """Lloyd's k-means with k-means++ seeding: (centres (k', dim), labels (n,)), k' = min(k, distinct points).
+
+    Deterministic for a given seed; the best of `restarts` runs by within-cluster squared distance.
+    """
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 2 or len(points) == 0:
+        raise ValueError("kmeans: expected a non-empty (n, dim) array")
+    k = int(min(k, len(np.unique(points, axis=0))))
+    rng = np.random.default_rng(seed)
+    best = None
+    for _ in range(restarts):
+        centres = _kmeans_pp(points, k, rng)
+        labels = None
+        for _ in range(max_iter):
+            d2 = ((points[:, None, :] - centres[None, :, :]) ** 2).sum(-1)
+            new_labels = d2.argmin(1)
+            if labels is not None and np.array_equal(new_labels, labels):
+                break
+            labels = new_labels
+            sums = np.zeros_like(centres)
+            np.add.at(sums, labels, points)
+            counts = np.bincount(labels, minlength=k)
+            empty = counts == 0
+            centres = np.where(empty[:, None], centres, sums / np.maximum(counts, 1)[:, None])
+            if empty.any():  # move an empty centre to the point farthest from its centre
+                far = np.argsort(-d2[np.arange(len(points)), labels])[: empty.sum()]
+                centres[empty] = points[far]
+        inertia = ((points - centres[labels]) ** 2).sum()
+        if best is None or inertia < best[0] - 1e-12:
+            best = (inertia, centres.copy(), labels.copy())
+    return best[1], best[2]
+
+
+def _kmeans_pp(points: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    centres = [points[rng.integers(len(points))]]
+    d2 = ((points - centres[0]) ** 2).sum(1)
+    for _ in range(1, k):
+        p = d2 / d2.sum() if d2.sum() > 0 else np.full(len(points), 1.0 / len(points))
+        centres.append(points[rng.choice(len(points), p=p)])
+        d2 = np.minimum(d2, ((points - centres[-1]) ** 2).sum(1))
+    return np.array(centres)
+
+
+class GridCurriculum:
+    """Per-delegate command grids; `sample` is the environment's command sampler, `update` its feedback."""
+
+    def __init__(self, design_points: np.ndarray, num_delegates: int = 10, cell_size=(0.2, 0.2),
+                 max_command=(1.6, 1.6), ema_alpha: float = 0.2, threshold: float | None = None,
+                 seed: int = 0):
+        self.cell_size = np.asarray(cell_size, dtype=float)
+        self.ema_alpha = float(ema_alpha)
+        # r_th on the unweighted tracking score (max 1): exp(−25·‖cell/2‖²) ≈ 0.6065 for 0.2 × 0.2 cells
+        self.threshold = float(threshold if threshold is not None else
+                               np.exp(-25.0 * np.sum((0.5 * self.cell_size) ** 2)))
+        self.centres, self.labels = kmeans(design_points, num_delegates, seed=seed)
+        self.num_delegates = len(self.centres)
+        self.half = np.maximum(np.round(np.asarray(max_command, float) / self.cell_size).astype(int), 0)
+        self.grid_shape = tuple(int(x) for x in 2 * self.half + 1)
+        k = self.num_delegates
+        self.active = np.zeros((k,) + self.grid_shape, dtype=bool)
+        self.active[:, self.half[0], self.half[1]] = True
+        self.ema = np.zeros((k,) + self.grid_shape)
+        self.episodes = np.zeros((k,) + self.grid_shape, dtype=np.int64)
+        self._order = None
+
+    # -- sampling -------------------------------------------------------------------------------------
+    def sample(self, design_ids, rng: np.random.Generator):
+        """Commands (n, 2) [v_x m/s, w_z rad/s] and their cells (n, 2) int for the given designs."""
+        delegates = self.labels[np.asarray(design_ids, dtype=int)]
+        k, nx, nw = self.active.shape
+        if self._order is None:  # per delegate: flat indices of its active cells first
+            flat = self.active.reshape(k, -1)
+            self._order = (np.argsort(~flat, axis=1, kind="stable"), flat.sum(1))
+        order, counts = self._order
+        pick = np.minimum((rng.random(len(delegates)) * counts[delegates]).astype(int), counts[delegates] - 1)
+        flat_index = order[delegates, pick]
+        cells = np.stack([flat_index // nw - self.half[0], flat_index % nw - self.half[1]], axis=1)
+        commands = (cells + rng.uniform(-0.5, 0.5, size=cells.shape)) * self.cell_size
+        return commands, cells
+
+    # -- feedback -------------------------------------------------------------------------------------
+    def update(self, design_ids, cells, scores) -> int:
+        """Feed finished episodes (in order); returns how many cells were added.
+
+        Exactly the sequential algorithm: several episodes of one cell in one call update its EMA one
+        after another, and the threshold test follows each of them.
+        """
+        design_ids = np.asarray(design_ids, dtype=int)
+        if design_ids.size == 0:
+            return 0
+        cells = np.asarray(cells, dtype=int).reshape(-1, 2)
+        scores = np.asarray(scores, dtype=float)
+        delegates = self.labels[design_ids]
+        ix, iw = cells[:, 0] + self.half[0], cells[:, 1] + self.half[1]
+        inside = (ix >= 0) & (ix < self.grid_shape[0]) & (iw >= 0) & (iw < self.grid_shape[1])
+        delegates, ix, iw, scores = delegates[inside], ix[inside], iw[inside], scores[inside]
+        key = np.ravel_multi_index((delegates, ix, iw), self.ema.shape)
+        order = np.argsort(key, kind="stable")
+        sorted_key = key[order]
+        first = np.r_[0, np.flatnonzero(np.diff(sorted_key)) + 1]
+        rank = np.empty(len(key), dtype=int)
+        rank[order] = np.arange(len(key)) - np.repeat(first, np.diff(np.r_[first, len(key)]))
+        ema, episodes = self.ema.reshape(-1), self.episodes.reshape(-1)
+        before = int(self.active.sum())
+        for r in range(int(rank.max()) + 1 if len(rank) else 0):
+            sel = rank == r  # at most one episode per cell in this pass
+            kk = key[sel]
+            ema[kk] = (1.0 - self.ema_alpha) * ema[kk] + self.ema_alpha * scores[sel]
+            episodes[kk] += 1
+            passed = kk[ema[kk] > self.threshold]
+            if passed.size:
+                self._expand(passed)
+        added = int(self.active.sum()) - before
+        if added:
+            self._order = None
+        return added
+
+    def _expand(self, flat_keys: np.ndarray) -> None:
+        d, ix, iw = np.unravel_index(flat_keys, self.ema.shape)
+        cell = np.stack([ix - self.half[0], iw - self.half[1]], axis=1)  # (m, 2)
+        neighbours = (cell[:, None, None, :] + NEIGHBOUR_OFFSETS[None, :, None, :]) * REFLECTIONS[None, None, :, :]
+        neighbours = neighbours.reshape(len(cell), -1, 2) + self.half  # (m, 16, 2) grid indices
+        dd = np.broadcast_to(d[:, None], neighbours.shape[:2])
+        ok = ((neighbours >= 0) & (neighbours < np.array(self.grid_shape))).all(-1)
+        self.active[dd[ok], neighbours[..., 0][ok], neighbours[..., 1][ok]] = True
+
+    # -- reporting and persistence --------------------------------------------------------------------
+    def area(self) -> np.ndarray:
+        """Command area covered per delegate, (m/s)·(rad/s)."""
+        return self.active.reshape(self.num_delegates, -1).sum(1) * float(np.prod(self.cell_size))
+
+    def cells_of(self, delegate: int) -> np.ndarray:
+        """The active cells (n, 2) of one delegate, as signed cell indices."""
+        ix, iw = np.nonzero(self.active[delegate])
+        return np.stack([ix - self.half[0], iw - self.half[1]], axis=1)
+
+    def state_dict(self) -> dict:
+        return {"active": self.active.copy(), "ema": self.ema.copy(), "episodes": self.episodes.copy(),
+                "labels": self.labels.copy(), "centres": self.centres.copy(), "half": self.half.copy(),
+                "cell_size": self.cell_size.copy(), "threshold": self.threshold, "ema_alpha": self.ema_alpha}
+
+    def load_state_dict(self, state: dict) -> None:
+        if tuple(state["active"].shape) != self.active.shape or len(state["labels"]) != len(self.labels):
+            raise ValueError("curriculum state does not match this design set and grid")
+        self.labels = np.asarray(state["labels"]).copy()
+        self.centres = np.asarray(state["centres"]).copy()
+        self.active[...] = state["active"]
+        self.ema[...] = state["ema"]
+        self.episodes[...] = state["episodes"]
+        self._order = None

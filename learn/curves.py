@@ -1,0 +1,82 @@
+"""Training curves of a run folder (metrics.jsonl) as one PNG: reward, tracking, curriculum, PPO."""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+
+from laminate.errors import InputError
+from laminate.fileio import atomic_write, ensure_writable_file
+
+PANELS = (
+    ("reward per step", ("reward/total",)),
+    ("episode tracking score (unweighted, max 1)", ("episode/tracking",)),
+    ("episode length (steps)", ("episode/length",)),
+    ("curriculum area per delegate ((m/s)·(rad/s))", "curriculum/area_delegate_"),
+    ("PPO: KL and learning rate", ("train/kl", "train/learning_rate")),
+    ("samples/s", ("perf/samples_per_s", "perf/samples_per_s_rollout", "perf/samples_per_s_update")),
+)
+
+
+def read_metrics(run_dir: str | Path) -> list[dict]:
+    path = Path(run_dir) / "metrics.jsonl"
+    try:
+        lines = path.read_text().splitlines()
+    except OSError as e:
+        raise InputError(f"{path}: cannot read ({e.strerror})") from None
+    rows = [json.loads(line) for line in lines if line.strip()]
+    if not rows:
+        raise InputError(f"{path}: no updates logged yet")
+    return rows
+
+
+def _series(rows: list[dict], key: str):
+    x = np.array([r["global_step"] for r in rows if key in r], dtype=float)
+    y = np.array([r[key] for r in rows if key in r], dtype=float)
+    return x, y
+
+
+def _smooth(y: np.ndarray, window: int) -> np.ndarray:
+    if len(y) < 3 or window <= 1:
+        return y
+    w = min(window, len(y))
+    kernel = np.ones(w) / w
+    padded = np.concatenate([np.full(w - 1, y[0]), y])
+    return np.convolve(padded, kernel, mode="valid")
+
+
+def plot_curves(run_dir: str | Path, out_png: str | Path, title: str | None = None) -> Path:
+    """Write the six-panel training-curve figure of a run to out_png."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = read_metrics(run_dir)
+    out = ensure_writable_file(out_png, "--out")
+    window = max(1, len(rows) // 100)
+    fig, axes = plt.subplots(2, 3, figsize=(15, 7.5))
+    for ax, (label, keys) in zip(axes.ravel(), PANELS):
+        if isinstance(keys, str):
+            keys = sorted({k for r in rows for k in r if k.startswith(keys)}, key=lambda k: int(k.rsplit("_", 1)[1]))
+        for key in keys:
+            x, y = _series(rows, key)
+            if len(x):
+                ax.plot(x / 1e6, _smooth(y, window), label=key.split("/")[-1])
+        ax.set_title(label, fontsize=10)
+        ax.set_xlabel("environment samples (millions)")
+        ax.grid(alpha=0.3)
+        if len(keys) > 1:
+            ax.legend(fontsize=7)
+        if label.startswith("PPO"):
+            ax.set_yscale("log")
+    last = rows[-1]
+    fig.suptitle(title or f"{Path(run_dir).name}: {last['update']} updates, {last['global_step'] / 1e6:.2f} M samples, "
+                 f"{last['elapsed_s'] / 3600:.2f} h", fontsize=12)
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=90)
+    plt.close(fig)
+    return atomic_write(out, buffer.getvalue())

@@ -1,0 +1,217 @@
+"""Export the deterministic policy of a checkpoint: TorchScript, ONNX and contract.json.
+
+The exported network maps one observation row (the layout in contract.json) to one action row in
+[-1, 1]: the actor's mean, clipped. contract.json says how to build the observation from the robot's
+joints and sensors, how to turn the action into joint targets, the design normalisation and the
+control rate, so a program with only an MJCF, the ONNX file and the contract can run the policy.
+The ONNX graph is checked against torch on random observations (max abs difference <= 1e-5).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from laminate.errors import InputError
+from laminate.fileio import atomic_write, ensure_writable_dir
+
+from .checkpoint import load_checkpoint
+from .networks import ActorCritic, DeterministicPolicy
+
+ONNX_NAME = "policy.onnx"
+TORCHSCRIPT_NAME = "policy.pt"
+CONTRACT_NAME = "contract.json"
+EXPORTED_FILES = (ONNX_NAME, TORCHSCRIPT_NAME, CONTRACT_NAME)
+PARITY_TOLERANCE = 1e-5
+CONTRACT_FORMAT = "legs-policy-contract"
+CONTRACT_VERSION = 1
+SHIPPED_DIR = Path(__file__).with_name("data")
+
+
+def dumps_compact(value, indent: int = 0) -> str:
+    """JSON with one key per line but lists of numbers and strings on one line (readable contracts)."""
+    pad, inner = " " * indent, " " * (indent + 1)
+    if isinstance(value, dict):
+        if not value:
+            return "{}"
+        items = [f"{inner}{json.dumps(str(k))}: {dumps_compact(v, indent + 1)}" for k, v in value.items()]
+        return "{\n" + ",\n".join(items) + "\n" + pad + "}"
+    if isinstance(value, (list, tuple)):
+        if all(not isinstance(v, (dict, list, tuple)) for v in value):
+            return "[" + ", ".join(json.dumps(v) for v in value) + "]"
+        return "[\n" + ",\n".join(inner + dumps_compact(v, indent + 1) for v in value) + "\n" + pad + "]"
+    return json.dumps(value)
+
+
+def policy_from_checkpoint(ck: dict) -> DeterministicPolicy:
+    """The deterministic policy (actor mean, clipped) of a loaded checkpoint, in eval mode on the CPU."""
+    hidden = tuple(ck["config"]["hidden_sizes"])
+    net = ActorCritic(ck["obs_dim"], ck["act_dim"], hidden)
+    net.load_state_dict(ck["policy"])
+    return DeterministicPolicy(net.actor).eval()
+
+
+def torchscript_bytes(policy: DeterministicPolicy) -> bytes:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        scripted = torch.jit.script(policy)
+        buffer = io.BytesIO()
+        torch.jit.save(scripted, buffer)  # deprecated in torch 2.13 in favour of torch.export, still supported
+    return buffer.getvalue()
+
+
+def onnx_bytes(policy: DeterministicPolicy, obs_dim: int) -> bytes:
+    """ONNX (opset 17) with a dynamic batch axis: input `obs` (B, obs_dim), output `action` (B, act_dim)."""
+    buffer = io.BytesIO()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the TorchScript-based exporter is deprecated but needs no onnxscript
+        torch.onnx.export(policy, (torch.zeros(1, obs_dim),), buffer, dynamo=False, opset_version=17,
+                          input_names=["obs"], output_names=["action"],
+                          dynamic_axes={"obs": {0: "batch"}, "action": {0: "batch"}})
+    return buffer.getvalue()
+
+
+def onnx_parity(policy: DeterministicPolicy, onnx_model: bytes, obs_dim: int, samples: int = 512,
+                seed: int = 0) -> float:
+    """Max abs difference between ONNX Runtime and torch on random observations in [-3, 3]."""
+    import onnxruntime as ort
+
+    obs = np.random.default_rng(seed).uniform(-3.0, 3.0, size=(samples, obs_dim)).astype(np.float32)
+    session = ort.InferenceSession(onnx_model, providers=["CPUExecutionProvider"])
+    got = session.run(["action"], {"obs": obs})[0]
+    with torch.no_grad():
+        want = policy(torch.from_numpy(obs)).numpy()
+    return float(np.abs(got - want).max())
+
+
+def quadruped_sources() -> tuple[dict, dict]:
+    """Where each observation block comes from and where each action goes, by MJCF name.
+
+    Names are simulate.layout's: servo joints and position actuators `fl_hip ... rr_knee`,
+    sensors `<joint>_pos` (jointpos), `<joint>_vel` (jointvel), `body_gyro` (gyro at site imu),
+    `body_quat` (framequat of site imu relative to the floor geom).
+    """
+    from simulate.layout import ACTUATOR_NAMES, IMU_SITE, JOINT_NAMES
+
+    knee = [1.0 if j.endswith("_knee") else 0.0 for j in JOINT_NAMES]
+    sources = {
+        "command": {"kind": "input", "entries": ["v_x command (m/s), body frame", "w_z command (rad/s)"]},
+        "joint_pos": {"kind": "sensor", "mjcf": "jointpos", "sensors": [f"{j}_pos" for j in JOINT_NAMES],
+                      "joints": list(JOINT_NAMES),
+                      "per_env_offset": "q_offset = offset_factor * design[offset_field]: 0 for hips, "
+                                        "input_range/2 for knees",
+                      "offset_field": "input_range", "offset_factor": [0.5 * k for k in knee]},
+        "joint_vel": {"kind": "sensor", "mjcf": "jointvel", "sensors": [f"{j}_vel" for j in JOINT_NAMES],
+                      "joints": list(JOINT_NAMES)},
+        "gravity": {"kind": "derived", "mjcf": "framequat", "sensors": ["body_quat"], "site": IMU_SITE,
+                    "formula": "R(q)^T (g / |g|), q = body_quat (w, x, y, z) relative to the floor, "
+                               "g = the model's opt.gravity"},
+        "angular_velocity": {"kind": "sensor", "mjcf": "gyro", "sensors": ["body_gyro"], "site": IMU_SITE},
+        "last_action": {"kind": "policy", "formula": "the previous policy output a (8), zeros at the start"},
+        "design": {"kind": "design", "formula": "the leg's design values in design.names order (SI), "
+                                                "normalised by this term's offset and scale"},
+    }
+    action = {"actuators": list(ACTUATOR_NAMES), "joints": list(JOINT_NAMES), "mjcf": "position actuators: "
+              "ctrl = desired joint angle (rad)", "offset_field": "input_range",
+              "offset_factor": [0.5 * k for k in knee]}
+    return sources, action
+
+
+def build_contract(ck: dict) -> dict:
+    """contract.json: the environment's description (observation, action, design, rate) plus the files."""
+    env = dict(ck.get("environment") or {})
+    if not env:
+        raise InputError("export: the checkpoint has no environment description; re-save it with this version")
+    contract = {
+        "format": CONTRACT_FORMAT,
+        "version": CONTRACT_VERSION,
+        "policy": {
+            "onnx": ONNX_NAME, "torchscript": TORCHSCRIPT_NAME,
+            "input": {"name": "obs", "shape": ["batch", ck["obs_dim"]], "dtype": "float32"},
+            "output": {"name": "action", "shape": ["batch", ck["act_dim"]], "dtype": "float32",
+                       "range": [-1.0, 1.0]},
+            "deterministic": "the actor's mean, clipped to [-1, 1]",
+            "latency": "latency-free: feed the newest sensor values; training randomised latency for robustness",
+        },
+        **env,
+        "training": {"update": ck["update"], "global_step": ck["global_step"], "episodes": ck["episodes"],
+                     "elapsed_s": ck["elapsed_s"], "config": ck["config"]},
+    }
+    if env.get("task") == "quadruped locomotion":
+        sources, action = quadruped_sources()
+        contract["sources"] = sources
+        contract["action"] = {**contract["action"], **action}
+        contract["physics"] = {"timestep_s": env.get("physics_dt_s"),
+                               "substeps": int(round(1.0 / (env["control_rate_hz"] * env["physics_dt_s"]))),
+                               "model": "the MJCF of `legs sim export` for the design (same names)"}
+        contract["usage"] = ("obs = clip((x - offset - per_env_offset) * scale, -clip, clip) per observation term in "
+                             "order; action = policy(obs) in [-1, 1]; ctrl[actuator] = action.scale * a + q_offset; "
+                             "then physics.substeps MuJoCo steps; repeat at control_rate_hz")
+    return contract
+
+
+def export_checkpoint(checkpoint, out_dir: str | Path) -> dict:
+    """Write policy.onnx, policy.pt and contract.json for a checkpoint (path, run folder or loaded dict).
+
+    Returns {"files": [...], "onnx_max_abs_diff": float}; raises InputError when ONNX and torch disagree.
+    """
+    ck = checkpoint if isinstance(checkpoint, dict) else load_checkpoint(checkpoint)
+    out = ensure_writable_dir(out_dir, "--out")
+    policy = policy_from_checkpoint(ck)
+    onnx_model = onnx_bytes(policy, ck["obs_dim"])
+    diff = onnx_parity(policy, onnx_model, ck["obs_dim"])
+    if not diff <= PARITY_TOLERANCE:
+        raise InputError(f"export: ONNX and torch differ by {diff:.3g} (> {PARITY_TOLERANCE}); nothing written")
+    contract = build_contract(ck)
+    contract["policy"]["onnx_max_abs_diff"] = diff
+    files = [atomic_write(out / TORCHSCRIPT_NAME, torchscript_bytes(policy)),
+             atomic_write(out / ONNX_NAME, onnx_model),
+             atomic_write(out / CONTRACT_NAME, dumps_compact(contract) + "\n")]
+    return {"files": [str(f) for f in files], "onnx_max_abs_diff": diff}
+
+
+def shipped_available(source: Path = SHIPPED_DIR) -> bool:
+    return all((source / name).is_file() for name in EXPORTED_FILES)
+
+
+def export_shipped(out_dir: str | Path, source: Path = SHIPPED_DIR) -> list[str]:
+    """Copy the shipped policy's files (ONNX, TorchScript, contract) to out_dir."""
+    if not shipped_available(source):
+        missing = [n for n in EXPORTED_FILES if not (source / n).is_file()]
+        raise InputError(f"export shipped: no shipped policy in this installation (missing {', '.join(missing)} in "
+                         f"{source}); train one with `legs train --preset quick --out RUN` and "
+                         f"`legs export RUN --out {source}`")
+    out = ensure_writable_dir(out_dir, "--out")
+    written = []
+    for name in EXPORTED_FILES:
+        written.append(str(atomic_write(out / name, (source / name).read_bytes())))
+    return written
+
+
+class ExportedPolicy:
+    """An exported policy folder run with ONNX Runtime: `act(obs (B, D)) -> actions (B, A)`."""
+
+    def __init__(self, folder: str | Path):
+        import onnxruntime as ort
+
+        folder = Path(folder)
+        try:
+            self.contract = json.loads((folder / CONTRACT_NAME).read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            raise InputError(f"policy: {folder / CONTRACT_NAME} is not readable ({e})") from None
+        if self.contract.get("format") != CONTRACT_FORMAT:
+            raise InputError(f"policy: {folder / CONTRACT_NAME} is not a legs policy contract")
+        self.session = ort.InferenceSession(str(folder / self.contract["policy"]["onnx"]),
+                                            providers=["CPUExecutionProvider"])
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return self.session.run(["action"], {"obs": np.asarray(obs, dtype=np.float32).reshape(-1, self.obs_dim)})[0]
+
+    @property
+    def obs_dim(self) -> int:
+        return int(self.contract["policy"]["input"]["shape"][1])

@@ -1,0 +1,114 @@
+"""The PPO update: clipped surrogate, clipped value loss, entropy bonus, gradient clipping and a
+learning rate adapted from the KL between the rollout policy and the updated one (rsl_rl style)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+from .networks import ActorCritic
+from .storage import RolloutStorage
+
+
+@dataclass(frozen=True)
+class PPOSettings:
+    num_epochs: int = 5
+    num_minibatches: int = 5
+    clip_coef: float = 0.2
+    policy_coef: float = 1.0
+    value_coef: float = 0.5
+    clip_value_loss: bool = True
+    entropy_coef: float = 0.01
+    normalise_advantages: bool = True
+    max_grad_norm: float = 0.5
+    learning_rate: float = 1e-3
+    adaptive_lr: bool = True
+    desired_kl: float = 0.01
+    lr_factor: float = 1.5
+    lr_min: float = 1e-5
+    lr_max: float = 1e-2
+
+    @classmethod
+    def from_config(cls, config) -> "PPOSettings":
+        return cls(**{k: getattr(config, k) for k in cls.__dataclass_fields__})
+
+
+def gaussian_kl(mu_old, std_old, mu_new, std_new) -> torch.Tensor:
+    """KL(old ‖ new) of diagonal Gaussians, summed over action dimensions: (B,)."""
+    return (torch.log(std_new / std_old)
+            + (std_old.square() + (mu_old - mu_new).square()) / (2.0 * std_new.square()) - 0.5).sum(-1)
+
+
+class PPO:
+    """Owns the optimiser and the current learning rate; `update` consumes one filled rollout."""
+
+    def __init__(self, policy: ActorCritic, settings: PPOSettings):
+        self.policy, self.settings = policy, settings
+        self.learning_rate = settings.learning_rate
+        self.optimizer = torch.optim.Adam(policy.parameters(), lr=self.learning_rate)
+
+    def _set_lr(self, lr: float) -> None:
+        self.learning_rate = float(lr)
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.learning_rate
+
+    def _adapt_lr(self, kl_mean: float) -> None:
+        s = self.settings
+        if kl_mean > 2.0 * s.desired_kl:
+            self._set_lr(max(s.lr_min, self.learning_rate / s.lr_factor))
+        elif 0.0 < kl_mean < 0.5 * s.desired_kl:
+            self._set_lr(min(s.lr_max, self.learning_rate * s.lr_factor))
+
+    def update(self, storage: RolloutStorage, generator: torch.Generator | None = None) -> dict:
+        """Run the epochs × minibatches of gradient steps; returns mean losses, KL, entropy, clip fraction."""
+        s = self.settings
+        totals = {"policy_loss": 0.0, "value_loss": 0.0, "entropy": 0.0, "kl": 0.0, "clip_fraction": 0.0}
+        count = 0
+        for _ in range(s.num_epochs):
+            for mb in storage.minibatches(s.num_minibatches, generator):
+                log_prob, entropy, value, mean, std = self.policy.evaluate(mb["obs"], mb["actions"])
+                with torch.no_grad():
+                    kl_mean = gaussian_kl(mb["means"], mb["stds"], mean, std).mean().item()
+                if s.adaptive_lr:
+                    self._adapt_lr(kl_mean)
+
+                adv = mb["advantages"]
+                if s.normalise_advantages:
+                    adv = (adv - adv.mean()) / (adv.std(unbiased=False) + 1e-8)
+                ratio = torch.exp(log_prob - mb["log_probs"])
+                surrogate = torch.max(-adv * ratio, -adv * torch.clamp(ratio, 1.0 - s.clip_coef, 1.0 + s.clip_coef))
+                policy_loss = surrogate.mean()
+
+                if s.clip_value_loss:
+                    value_clipped = mb["values"] + torch.clamp(value - mb["values"], -s.clip_coef, s.clip_coef)
+                    value_loss = torch.max((value - mb["returns"]).square(),
+                                           (value_clipped - mb["returns"]).square()).mean()
+                else:
+                    value_loss = (value - mb["returns"]).square().mean()
+                entropy_mean = entropy.mean()
+                loss = s.policy_coef * policy_loss + s.value_coef * value_loss - s.entropy_coef * entropy_mean
+
+                self.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                nn.utils.clip_grad_norm_(self.policy.parameters(), s.max_grad_norm)
+                self.optimizer.step()
+
+                totals["policy_loss"] += policy_loss.item()
+                totals["value_loss"] += value_loss.item()
+                totals["entropy"] += entropy_mean.item()
+                totals["kl"] += kl_mean
+                totals["clip_fraction"] += ((ratio - 1.0).abs() > s.clip_coef).float().mean().item()
+                count += 1
+        stats = {k: v / count for k, v in totals.items()}
+        stats["learning_rate"] = self.learning_rate
+        stats["action_std"] = self.policy.log_std.exp().mean().item()
+        return stats
+
+    def state_dict(self) -> dict:
+        return {"optimizer": self.optimizer.state_dict(), "learning_rate": self.learning_rate}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.optimizer.load_state_dict(state["optimizer"])
+        self._set_lr(state["learning_rate"])

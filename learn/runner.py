@@ -1,0 +1,164 @@
+"""Run an exported policy in plain MuJoCo from its contract.json: no training or simulation code.
+
+This is what a third party (or the robot's runtime) does with `legs sim export` (an MJCF), the
+ONNX file and the contract: build the observation from the MJCF's named sensors as the contract
+says, run the network, and write the action to the named actuators, `substeps` physics steps per
+policy step. Only numpy, mujoco and onnxruntime are used. Flat floor, no noise, no latency.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+CONTRACT_NAME = "contract.json"
+
+
+def quat_rotate_inverse(quat_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R(q)^T v: a world vector expressed in the frame of orientation q (w, x, y, z)."""
+    w, x, y, z = np.asarray(quat_wxyz, dtype=float) / np.linalg.norm(quat_wxyz)
+    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                  [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                  [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    return r.T @ np.asarray(v, dtype=float)
+
+
+try:
+    from laminate.errors import InputError
+except ImportError:  # pragma: no cover - the runner also works outside this package
+    InputError = ValueError
+
+
+def load_contract(folder: str | Path) -> dict:
+    path = Path(folder) / CONTRACT_NAME
+    try:
+        contract = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise InputError(f"policy: {path} is not readable ({e})") from None
+    if contract.get("format") != "legs-policy-contract" or "sources" not in contract:
+        raise InputError(f"policy: {path} is not a quadruped policy contract")
+    return contract
+
+
+class ContractPolicyRunner:
+    """Drive one robot (an MjModel of the contract's robot) with the exported ONNX policy.
+
+    design: the leg's five design values (SI) in the contract's order; they give the design part of
+    the observation and the knees' q_offset (input_range / 2).
+    """
+
+    def __init__(self, model, folder: str | Path, design):
+        import mujoco
+        import onnxruntime as ort
+
+        self.mujoco, self.model = mujoco, model
+        folder = Path(folder)
+        self.contract = c = load_contract(folder)
+        self.session = ort.InferenceSession(str(folder / c["policy"]["onnx"]), providers=["CPUExecutionProvider"])
+        self.design = np.asarray(design, dtype=float)
+        src = c["sources"]
+
+        def sensor_slice(name: str) -> np.ndarray:
+            sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
+            if sid < 0:
+                raise ValueError(f"the model has no sensor {name!r} that the contract reads")
+            return np.arange(model.sensor_adr[sid], model.sensor_adr[sid] + model.sensor_dim[sid])
+
+        self._joint_pos = np.concatenate([sensor_slice(n) for n in src["joint_pos"]["sensors"]])
+        self._joint_vel = np.concatenate([sensor_slice(n) for n in src["joint_vel"]["sensors"]])
+        self._gyro = sensor_slice(src["angular_velocity"]["sensors"][0])
+        self._quat = sensor_slice(src["gravity"]["sensors"][0])
+        acts = c["action"]["actuators"]
+        self._actuators = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in acts])
+        if (self._actuators < 0).any():
+            raise ValueError(f"the model lacks actuators {[a for a, i in zip(acts, self._actuators) if i < 0]}")
+        design_index = {name: i for i, name in enumerate(c["design"]["names"])}
+        self.input_range_rad = float(self.design[design_index[src["joint_pos"]["offset_field"]]])
+        self.q_offset = np.array(src["joint_pos"]["offset_factor"], dtype=float) * self.input_range_rad
+        self.action_scale = float(c["action"]["scale"])
+        self.substeps = int(round(1.0 / (c["control_rate_hz"] * model.opt.timestep)))
+        terms = c["observation"]["terms"]
+        self._scale = np.concatenate([np.asarray(t["scale"], float) for t in terms])
+        self._offset = np.concatenate([np.asarray(t["offset"], float) for t in terms])
+        self._order = [t["name"] for t in terms]
+        self._sizes = [t["size"] for t in terms]
+        self._per_env = [t.get("per_env_offset") for t in terms]
+        self.clip = float(c["observation"]["clip"])
+        self.last_action = np.zeros(len(acts))
+
+    def reset(self, data, keyframe: str = "home") -> None:
+        """Start standing in the model's home keyframe, at rest, with no previous action."""
+        m = self.mujoco
+        key = m.mj_name2id(self.model, m.mjtObj.mjOBJ_KEY, keyframe)
+        m.mj_resetDataKeyframe(self.model, data, key) if key >= 0 else m.mj_resetData(self.model, data)
+        m.mj_forward(self.model, data)
+        self.last_action[:] = 0.0
+
+    def observation(self, data, command) -> np.ndarray:
+        """The policy input (1, D) from the model's sensors, the command [v_x, w_z] and the last action."""
+        s = data.sensordata
+        g = np.asarray(self.model.opt.gravity, dtype=float)
+        parts = {
+            "command": np.asarray(command, dtype=float),
+            "joint_pos": s[self._joint_pos],
+            "joint_vel": s[self._joint_vel],
+            "gravity": quat_rotate_inverse(s[self._quat], g / np.linalg.norm(g)),
+            "angular_velocity": s[self._gyro],
+            "last_action": self.last_action,
+            "design": self.design,
+        }
+        raw = []
+        for name, per_env in zip(self._order, self._per_env):
+            v = np.array(parts[name], dtype=float)
+            if per_env == "q_offset":
+                v = v - self.q_offset
+            raw.append(v)
+        obs = np.clip((np.concatenate(raw) - self._offset) * self._scale, -self.clip, self.clip)
+        return obs.astype(np.float32)[None, :]
+
+    def act(self, data, command) -> np.ndarray:
+        action = self.session.run(["action"], {"obs": self.observation(data, command)})[0][0]
+        return np.clip(action, -1.0, 1.0)
+
+    def step(self, data, command) -> np.ndarray:
+        """One policy step: observe, act, set joint targets 0.5·a + q_offset, run `substeps` physics steps."""
+        action = self.act(data, command)
+        data.ctrl[self._actuators] = self.action_scale * action + self.q_offset
+        self.last_action = action.astype(float)
+        for _ in range(self.substeps):
+            self.mujoco.mj_step(self.model, data)
+        return action
+
+
+def walk(model, folder: str | Path, design, command, duration_s: float = 2.0, on_step=None, data=None) -> dict:
+    """Drive the robot from standing with a fixed command; the issue's walking check.
+
+    Returns the mean body-frame forward velocity and yaw rate over the last second (or the last half
+    when shorter), the largest body tilt from upright, and whether it tipped (tilt above 60 degrees).
+    `on_step(data, step)` is called after every policy step (viewers, video); `data` may be given
+    (e.g. the one a viewer shows).
+    """
+    import mujoco
+
+    runner = ContractPolicyRunner(model, folder, design)
+    data = mujoco.MjData(model) if data is None else data
+    runner.reset(data)
+    steps = int(round(duration_s * runner.contract["control_rate_hz"]))
+    vel_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, "body_velocimeter")
+    vel_adr = model.sensor_adr[vel_id]
+    vx, wz, tilt = np.zeros(steps), np.zeros(steps), np.zeros(steps)
+    g = np.asarray(model.opt.gravity, float) / np.linalg.norm(model.opt.gravity)
+    for k in range(steps):
+        runner.step(data, command)
+        vx[k] = data.sensordata[vel_adr]
+        wz[k] = data.sensordata[runner._gyro[2]]
+        g_body = quat_rotate_inverse(data.sensordata[runner._quat], g)
+        tilt[k] = float(np.arccos(np.clip(-g_body[2], -1.0, 1.0)))
+        if on_step is not None:
+            on_step(data, k)
+    tail = slice(steps - max(1, min(steps // 2, int(round(runner.contract["control_rate_hz"])))), steps)
+    return {"command": [float(c) for c in command], "mean_vx_mps": float(vx[tail].mean()),
+            "mean_wz_rad_s": float(wz[tail].mean()), "max_tilt_rad": float(tilt.max()),
+            "tipped": bool(tilt.max() > np.deg2rad(60.0)), "steps": steps}

@@ -1,0 +1,395 @@
+"""The training loop: design-aware PPO with the grid-adaptive command curriculum.
+
+Read it top to bottom like CleanRL or rsl_rl: build the environment, the actor-critic, PPO, the
+rollout storage and the curriculum (which becomes the environment's command sampler); then repeat
+"collect num_steps steps from every environment, compute GAE, run the PPO epochs, log, checkpoint".
+Everything a resumed run needs is in the checkpoint (learn.checkpoint): networks, optimiser,
+learning rate, curriculum, RNG states, counters, config, and the environment's state when the
+environment offers `get_state()`/`set_state()` (the toy does). Then `--resume` continues exactly
+as if the run had not stopped; an environment without them (simulate.env.LocomotionEnv so far)
+starts fresh episodes on resume, seeded from the run's seed and update count.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from laminate.errors import InputError
+from laminate.fileio import atomic_write, ensure_writable_dir
+
+from .checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
+from .config import TrainConfig
+from .curriculum import GridCurriculum
+from .networks import ActorCritic
+from .ppo import PPO, PPOSettings
+from .storage import RolloutStorage
+
+METRICS_NAME = "metrics.jsonl"
+TENSORBOARD_DIR = "tensorboard"
+# Keys a resumed run may change: they do not alter what is learnt.
+RESUME_MUTABLE = ("max_updates", "checkpoint_every", "log_every", "device", "torch_threads")
+
+
+# -- set-up helpers ----------------------------------------------------------------------------------
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise InputError("device: cuda requested but torch sees no CUDA device")
+    return torch.device(name)
+
+
+def set_torch_threads(requested: int) -> int:
+    """Intra-op threads for torch: `requested`, or (0) one per core but one, at most 4.
+
+    One core stays free: an OpenMP team that loses a core to another process waits at every
+    barrier, and on a busy 2-core machine an update with 2 threads ran 10x slower than with 1.
+    """
+    n = requested or max(1, min(4, (os.cpu_count() or 1) - 1))
+    torch.set_num_threads(n)
+    return n
+
+
+def make_env(config: TrainConfig, seed: int):
+    """The environment a config asks for: the toy point mass or the quadruped (simulate.env)."""
+    if config.task == "toy":
+        from .toy import PointMassEnv
+        try:
+            return PointMassEnv(num_envs=config.num_envs, seed=seed, **config.env_overrides)
+        except TypeError as e:
+            raise InputError(f"env: bad option for the toy task ({e})") from None
+    try:
+        from simulate.env import EnvConfig, LocomotionEnv
+        from simulate.designs import DesignSet
+    except ImportError as e:
+        raise InputError(f"task locomotion: the simulation environment is not available ({e})") from None
+    design_set = DesignSet.from_csv(config.designs) if config.designs else default_design_set()
+    env_config = EnvConfig(num_envs=config.num_envs).with_overrides(config.env_overrides)
+    return LocomotionEnv(design_set, env_config, seed)
+
+
+def default_design_set():
+    """The design set trained on when the config names none (see simulate.designs)."""
+    from simulate.designs import DesignSet
+    finder = getattr(DesignSet, "default", None)
+    return finder() if finder is not None else DesignSet.example()
+
+
+def design_points(design_set) -> np.ndarray:
+    """The normalised (D, k) design vectors the curriculum clusters."""
+    points = design_set.normalised
+    return np.asarray(points() if callable(points) else points, dtype=float)
+
+
+def describe_env(env) -> dict:
+    """What export needs to know about the environment (observation layout, action map, rates)."""
+    describe = getattr(env, "describe", None)
+    return describe() if describe is not None else {}
+
+
+def _to_tensor(x, device) -> torch.Tensor:
+    return torch.as_tensor(np.asarray(x, dtype=np.float32), device=device)
+
+
+class _Accumulator:
+    """Sums of scalar series over one update, for the logs."""
+
+    def __init__(self):
+        self.sums, self.counts = {}, {}
+
+    def add(self, name: str, values) -> None:
+        v = np.asarray(values, dtype=float).reshape(-1)
+        if v.size:
+            self.sums[name] = self.sums.get(name, 0.0) + float(v.sum())
+            self.counts[name] = self.counts.get(name, 0) + v.size
+
+    def means(self) -> dict:
+        return {k: self.sums[k] / self.counts[k] for k in self.sums}
+
+
+# -- the trainer -------------------------------------------------------------------------------------
+class Trainer:
+    """Owns the environment, the networks, PPO, the storage and the curriculum of one run."""
+
+    def __init__(self, config: TrainConfig, out_dir: str | Path, resume: bool = False, env=None,
+                 console="stdout", tensorboard: bool = True):
+        self.out_dir = ensure_writable_dir(out_dir, "--out")
+        self.checkpoint_path = self.out_dir / CHECKPOINT_NAME
+        checkpoint = None
+        if resume:
+            if not self.checkpoint_path.exists():
+                raise InputError(f"--resume: {self.checkpoint_path} does not exist; start without --resume")
+            checkpoint = load_checkpoint(self.checkpoint_path)
+            config = merge_resume_config(TrainConfig.from_dict(checkpoint["config"], "checkpoint config"), config)
+        elif self.checkpoint_path.exists():
+            raise InputError(f"--out: {self.out_dir} already holds a run ({CHECKPOINT_NAME}); "
+                             "continue it with --resume or choose another folder")
+        self.config = config
+        self.console = console
+        self.threads = set_torch_threads(config.torch_threads)
+        self.device = resolve_device(config.device)
+        torch.manual_seed(config.seed)
+        self.rng = np.random.default_rng(config.seed)
+
+        # environment, networks, optimiser, storage and curriculum
+        self.env = env if env is not None else make_env(config, seed=config.seed)
+        if self.env.num_envs != config.num_envs:
+            raise InputError(f"num_envs: the environment has {self.env.num_envs}, the config says {config.num_envs}")
+        self.obs_dim = int(self.env.single_observation_space.shape[0])
+        self.act_dim = int(self.env.single_action_space.shape[0])
+        self.policy = ActorCritic(self.obs_dim, self.act_dim, config.hidden_sizes, config.init_log_std).to(self.device)
+        self.ppo = PPO(self.policy, PPOSettings.from_config(config))
+        self.storage = RolloutStorage(config.num_steps, config.num_envs, self.obs_dim, self.act_dim, self.device)
+        self.curriculum = GridCurriculum(
+            design_points(self.env.design_set), num_delegates=config.num_delegates,
+            cell_size=(config.cell_vx, config.cell_wz), max_command=(config.max_vx, config.max_wz),
+            ema_alpha=config.ema_alpha, threshold=config.tracking_threshold, seed=config.seed)
+        self.env.command_sampler = self.curriculum
+
+        # counters
+        self.update = 0
+        self.global_step = 0
+        self.episodes = 0
+        self.elapsed_s = 0.0
+        self.episode_return = np.zeros(config.num_envs)
+        self._last_episode: dict = {}  # newest episode statistics, for the console
+
+        if checkpoint is not None:
+            self._restore(checkpoint)
+        else:
+            obs, _ = self.env.reset(seed=config.seed)
+            self.obs = _to_tensor(obs, self.device)
+            atomic_write(self.out_dir / "config.json", config.to_json())
+
+        self.writer = None
+        if tensorboard:
+            from torch.utils.tensorboard import SummaryWriter
+            self.writer = SummaryWriter(str(self.out_dir / TENSORBOARD_DIR), purge_step=self.global_step or None)
+        self._trim_metrics()
+
+    # -- one update ------------------------------------------------------------------------------------
+    def collect_rollout(self) -> dict:
+        """Step every environment num_steps times with the current policy; feed the curriculum."""
+        cfg, env, policy = self.config, self.env, self.policy
+        log = _Accumulator()
+        self.storage.clear()
+        for _ in range(cfg.num_steps):
+            action, log_prob, value, mean, std = policy.act(self.obs)
+            obs, reward, terminated, truncated, info = env.step(action.clamp(-1.0, 1.0).cpu().numpy())
+            terminated = np.asarray(terminated, dtype=bool)
+            truncated = np.asarray(truncated, dtype=bool) & ~terminated
+
+            # time-limit truncation: bootstrap from the episode's real final observation
+            final_values = torch.zeros(cfg.num_envs, device=self.device)
+            cut = np.flatnonzero(truncated)
+            if cut.size:
+                with torch.no_grad():
+                    final_values[cut] = policy.value(_to_tensor(info["final_obs"][cut], self.device))
+            reward_t = _to_tensor(reward, self.device)
+            self.storage.add(self.obs, action, log_prob, value, mean, std, reward_t,
+                             torch.as_tensor(terminated, device=self.device),
+                             torch.as_tensor(truncated, device=self.device), final_values)
+            self.obs = _to_tensor(obs, self.device)
+
+            self.episode_return += np.asarray(reward, dtype=float)
+            for name, values in info.get("reward_terms", {}).items():
+                log.add(f"reward/{name}", values)
+            log.add("reward/total", reward)
+            episodes = info.get("episodes")
+            if episodes is not None and len(episodes["env_ids"]):
+                self._finish_episodes(episodes, log)
+        with torch.no_grad():
+            last_values = policy.value(self.obs)
+        self.storage.compute_returns(last_values, cfg.gamma, cfg.gae_lambda)
+        return log.means()
+
+    def _finish_episodes(self, episodes: dict, log: _Accumulator) -> None:
+        ids = np.asarray(episodes["env_ids"], dtype=int)
+        self.curriculum.update(episodes["design_ids"], episodes["cells"], episodes["mean_tracking_reward"])
+        self.episodes += len(ids)
+        log.add("episode/return", self.episode_return[ids])
+        self.episode_return[ids] = 0.0
+        log.add("episode/length", episodes["length"])
+        log.add("episode/tracking", episodes["mean_tracking_reward"])
+        log.add("episode/terminated", np.asarray(episodes["terminated"], dtype=float))
+        if "mean_power_w" in episodes:
+            log.add("episode/mean_power_w", episodes["mean_power_w"])
+        for name, values in episodes.get("reward_terms", {}).items():
+            log.add(f"episode_reward/{name}", values)
+
+    def train_update(self) -> dict:
+        """One PPO iteration: rollout, GAE, update; returns the scalars it logged."""
+        t0 = time.perf_counter()
+        scalars = self.collect_rollout()
+        t1 = time.perf_counter()
+        scalars.update({f"train/{k}": v for k, v in self.ppo.update(self.storage).items()})
+        t2 = time.perf_counter()
+        self.update += 1
+        self.global_step += self.config.batch_size
+        self.elapsed_s += t2 - t0
+        batch = self.config.batch_size
+        scalars["perf/samples_per_s_rollout"] = batch / max(t1 - t0, 1e-9)
+        scalars["perf/samples_per_s_update"] = batch / max(t2 - t1, 1e-9)
+        scalars["perf/samples_per_s"] = batch / max(t2 - t0, 1e-9)
+        scalars["perf/update_fraction"] = (t2 - t1) / max(t2 - t0, 1e-9)
+        area = self.curriculum.area()
+        for k, a in enumerate(area):
+            scalars[f"curriculum/area_delegate_{k}"] = float(a)
+        scalars["curriculum/area_mean"] = float(area.mean())
+        scalars["episode/count_total"] = float(self.episodes)
+        return scalars
+
+    # -- the loop --------------------------------------------------------------------------------------
+    def run(self, updates: int | None = None) -> dict:
+        """Train until max_updates (or `updates` more); checkpoint every checkpoint_every updates."""
+        cfg = self.config
+        target = cfg.max_updates if updates is None else min(cfg.max_updates, self.update + updates)
+        start_update, start_time = self.update, time.perf_counter()
+        scalars: dict = {}
+        try:
+            while self.update < target:
+                scalars = self.train_update()
+                self._log(scalars)
+                if self.update % cfg.log_every == 0 or self.update == target:
+                    self._print_progress(scalars, start_update, start_time, target)
+                if self.update % cfg.checkpoint_every == 0 or self.update == target:
+                    self.save()
+        finally:
+            if self.writer is not None:
+                self.writer.flush()
+        return scalars
+
+    def _log(self, scalars: dict) -> None:
+        if self.writer is not None:
+            for name, value in scalars.items():
+                self.writer.add_scalar(name, value, self.global_step)
+        line = json.dumps({"update": self.update, "global_step": self.global_step,
+                           "elapsed_s": round(self.elapsed_s, 3), **{k: float(v) for k, v in scalars.items()}})
+        with open(self.out_dir / METRICS_NAME, "a") as fh:
+            fh.write(line + "\n")
+
+    def _print_progress(self, s: dict, start_update: int, start_time: float, target: int) -> None:
+        if self.console is None:
+            return
+        stream = sys.stdout if self.console == "stdout" else self.console
+        done = self.update - start_update
+        per_update = (time.perf_counter() - start_time) / max(done, 1)
+        eta = _duration((target - self.update) * per_update)
+        frac = self.update / max(self.config.max_updates, 1)
+        bar = "#" * int(20 * frac) + "." * (20 - int(20 * frac))
+        self._last_episode.update({k: v for k, v in s.items() if k.startswith("episode/")})
+        track = self._last_episode.get("episode/tracking", float("nan"))
+        length = self._last_episode.get("episode/length", float("nan"))
+        print(f"[{bar}] update {self.update}/{self.config.max_updates} | "
+              f"{s['perf/samples_per_s']:,.0f} samples/s (rollout {s['perf/samples_per_s_rollout']:,.0f}, "
+              f"update {s['perf/samples_per_s_update']:,.0f}) | reward {s.get('reward/total', 0.0):.3f}/step "
+              f"| ep len {length:.0f} tracking {track:.3f} | area {s['curriculum/area_mean']:.2f} | "
+              f"kl {s['train/kl']:.4f} lr {s['train/learning_rate']:.1e} | ETA {eta}",
+              file=stream, flush=True)
+
+    # -- checkpoints -----------------------------------------------------------------------------------
+    def state(self) -> dict:
+        env_state = self.env.get_state() if hasattr(self.env, "get_state") else None
+        rng = {"torch": torch.get_rng_state(), "numpy": self.rng.bit_generator.state}
+        if torch.cuda.is_available():
+            rng["cuda"] = torch.cuda.get_rng_state_all()
+        return {
+            "config": self.config.to_dict(),
+            "update": self.update, "global_step": self.global_step, "episodes": self.episodes,
+            "elapsed_s": self.elapsed_s,
+            "obs_dim": self.obs_dim, "act_dim": self.act_dim,
+            "policy": {k: v.detach().cpu() for k, v in self.policy.state_dict().items()},
+            "ppo": self.ppo.state_dict(),
+            "curriculum": self.curriculum.state_dict(),
+            "rng": rng,
+            "env_state": env_state,
+            "obs": self.obs.detach().cpu(),
+            "episode_return": self.episode_return.copy(),
+            "environment": describe_env(self.env),
+        }
+
+    def save(self) -> Path:
+        return save_checkpoint(self.checkpoint_path, self.state())
+
+    def _restore(self, ck: dict) -> None:
+        if (ck["obs_dim"], ck["act_dim"]) != (self.obs_dim, self.act_dim):
+            raise InputError(f"--resume: checkpoint is for obs {ck['obs_dim']} / actions {ck['act_dim']}, "
+                             f"the environment has {self.obs_dim} / {self.act_dim}")
+        self.policy.load_state_dict(ck["policy"])
+        self.ppo.load_state_dict(ck["ppo"])
+        self.curriculum.load_state_dict(ck["curriculum"])
+        self.update, self.global_step = int(ck["update"]), int(ck["global_step"])
+        self.episodes, self.elapsed_s = int(ck["episodes"]), float(ck["elapsed_s"])
+        self.episode_return = np.asarray(ck["episode_return"], dtype=float).copy()
+        self.rng.bit_generator.state = ck["rng"]["numpy"]
+        torch.set_rng_state(ck["rng"]["torch"])
+        if "cuda" in ck["rng"] and torch.cuda.is_available():
+            torch.cuda.set_rng_state_all(ck["rng"]["cuda"])
+        if ck.get("env_state") is not None and hasattr(self.env, "set_state"):
+            self.env.set_state(ck["env_state"])
+            self.obs = ck["obs"].to(self.device)
+        else:
+            warnings.warn("the environment could not be checkpointed: its episodes restart on resume", stacklevel=2)
+            obs, _ = self.env.reset(seed=self.config.seed + self.update)
+            self.obs = _to_tensor(obs, self.device)
+            self.episode_return[:] = 0.0
+
+    def _trim_metrics(self) -> None:
+        """Drop metric lines written after the checkpoint a resumed run starts from."""
+        path = self.out_dir / METRICS_NAME
+        if not path.exists():
+            return
+        kept = [ln for ln in path.read_text().splitlines() if ln.strip() and json.loads(ln)["update"] <= self.update]
+        atomic_write(path, "".join(ln + "\n" for ln in kept))
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+        close = getattr(self.env, "close", None)
+        if close is not None:
+            close()
+
+
+def merge_resume_config(saved: TrainConfig, requested: TrainConfig | None) -> TrainConfig:
+    """The saved config with the keys a resume may change taken from `requested`; other changes are refused."""
+    if requested is None:
+        return saved
+    changes, refused = {}, []
+    for f in dataclasses.fields(TrainConfig):
+        new, old = getattr(requested, f.name), getattr(saved, f.name)
+        if new != old:
+            (changes.__setitem__(f.name, new) if f.name in RESUME_MUTABLE else refused.append(f.name))
+    if refused:
+        raise InputError(f"--resume: cannot change {', '.join(refused)} of a run (only {', '.join(RESUME_MUTABLE)}); "
+                         "start a new run in another folder")
+    return dataclasses.replace(saved, **changes)
+
+
+def _duration(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "?"
+    seconds = int(seconds)
+    h, rem = divmod(seconds, 3600)
+    m, s = divmod(rem, 60)
+    return f"{h}h{m:02d}m" if h else f"{m}m{s:02d}s"
+
+
+def train(config: TrainConfig, out_dir: str | Path, resume: bool = False, env=None, console="stdout",
+          updates: int | None = None) -> Trainer:
+    """Run (or continue) a training run in `out_dir`; returns the trainer after its last checkpoint."""
+    trainer = Trainer(config, out_dir, resume=resume, env=env, console=console)
+    try:
+        trainer.run(updates)
+    finally:
+        trainer.close()
+    return trainer

@@ -1,0 +1,563 @@
+"""The batched locomotion environment: N quadrupeds, each with its own design, randomisation and command.
+
+`LocomotionEnv(design_set, config, seed)` is a gymnasium (>= 1.0) `VectorEnv` with same-step
+autoreset. All state lives in (N, ...) numpy arrays; physics runs in `mujoco.rollout` on a
+persistent thread pool (one MjData per thread, one randomised MjModel copy per environment), 5
+physics steps per policy step, and everything else (observation, rewards, latency, noise,
+termination, bookkeeping) is vectorised numpy. Only the environments being reset are visited one
+by one (copy the design's model, write its randomised fields).
+
+Per step, for env i:
+  action a (8) in [-1, 1] -> desired joint angles 0.5·a + q_offset -> 5 physics steps ->
+  rewards (platform.md; velocity, torque and power averaged over the 5 physics steps) ->
+  sensor frame (q, q̇, gravity in body frame, gyro) into the latency ring -> delayed + noisy
+  sensors -> observation (simulate.observation, platform.md's 37 values).
+Terminated = simulation instability (non-finite state, a MuJoCo warning that stopped the
+rollout, runaway speeds); truncated = time limit or leaving the terrain. info["final_obs"] holds
+the last observation of every episode that ended; the returned row is already the next episode's.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import os
+import typing
+from dataclasses import dataclass, fields
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from mujoco import rollout as mj_rollout
+
+from laminate.errors import InputError
+
+from . import rewards as R
+from .designs import DesignSet
+from .latency import LatencyBuffer, LatencyConfig
+from .observation import HIP_INDEX, JOINT_NAMES, KNEE_INDEX, ObservationSpec, q_offset, rotate_into_body
+from .randomisation import RandomisationRanges, SensorNoise, TerrainRanges, sample as sample_randomisation
+from .rewards import RewardWeights
+
+ACTION_SCALE_RAD = 0.5
+_UP = np.array([0.0, 0.0, 1.0])
+SENSOR_FRAME = (("joint_pos", 8), ("joint_vel", 8), ("gravity", 3), ("angular_velocity", 3))
+EPISODE_FIELDS = ("env_ids", "design_ids", "cells", "commands", "mean_tracking_reward", "length", "terminated",
+                  "mean_power_w", "mean_body_velocity", "reward_terms")
+
+_NESTED = {"randomisation": RandomisationRanges, "rewards": RewardWeights, "noise": SensorNoise,
+           "latency": LatencyConfig}
+
+
+def _nested(name: str, value, kind):
+    """Accept a dataclass, or a mapping of its fields (from JSON/CLI overrides); unknown keys raise."""
+    if isinstance(value, kind):
+        return value
+    if isinstance(value, typing.Mapping):
+        known = {f.name for f in fields(kind)}
+        unknown = sorted(set(value) - known)
+        if unknown:
+            raise InputError(f"{name}: unknown key(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
+        return kind(**value)
+    raise InputError(f"{name}: expected {kind.__name__} or a mapping of its fields, got {type(value).__name__}")
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Everything of the environment that is not the design set (defaults: platform.md)."""
+
+    num_envs: int = 1024
+    episode_s: float = 5.0
+    control_dt: float = 0.01  # policy step (100 Hz)
+    physics_dt: float = 0.002  # MuJoCo step (500 Hz)
+    threads: int = 0  # rollout threads; 0 = all cores
+    randomisation: RandomisationRanges = RandomisationRanges()
+    rewards: RewardWeights = RewardWeights()
+    noise: SensorNoise = SensorNoise()
+    latency: LatencyConfig = LatencyConfig()
+    terrain_max_tilt_rad: float = 0.0873  # floor roll and pitch uniform in ±this per episode
+    terrain_roughness_m: float = 0.01  # floor bump heights uniform in [0, this], new floor per episode
+    terrain_kind: str = "hfield"  # "hfield" (roughness) or "plane" (flat, fastest; roughness ignored)
+    terrain_half_size_m: float = 4.0  # floor compiled as [-half, half]²; leaving it (minus margin) truncates
+    terrain_margin_m: float = 0.25
+    hip_window_steps: int = 50  # hip off-centre term: mean hip angle over this many steps
+    max_joint_speed_rad_s: float = 1000.0  # any dof faster than this: runaway, terminated
+    max_body_height_m: float = 1.0  # body origin above this (thrown away) or 0.2 m below the floor: terminated
+
+    def __post_init__(self):
+        for name, kind in _NESTED.items():
+            object.__setattr__(self, name, _nested(name, getattr(self, name), kind))
+        for f in fields(self):
+            if f.name in _NESTED or f.name == "terrain_kind":
+                continue
+            v = getattr(self, f.name)
+            kind = int if f.type in (int, "int") else float
+            try:
+                x = float(v)
+            except (TypeError, ValueError):
+                raise InputError(f"env {f.name}: expected a number, got {v!r}") from None
+            if not math.isfinite(x) or (kind is int and x != int(x)):
+                raise InputError(f"env {f.name}: expected a finite {'integer' if kind is int else 'number'}, got {v!r}")
+            object.__setattr__(self, f.name, kind(x))
+        if self.num_envs < 1:
+            raise InputError(f"env num_envs: must be >= 1, got {self.num_envs}")
+        if self.threads < 0:
+            raise InputError(f"env threads: must be >= 0 (0 = all cores), got {self.threads}")
+        if self.physics_dt <= 0 or self.control_dt <= 0:
+            raise InputError("env physics_dt and control_dt: must be > 0")
+        k = self.control_dt / self.physics_dt
+        if abs(k - round(k)) > 1e-6 or round(k) < 1:
+            raise InputError(f"env control_dt: must be a whole multiple of physics_dt ({self.physics_dt:g} s), "
+                             f"got {self.control_dt:g} s")
+        e = self.episode_s / self.control_dt
+        if abs(e - round(e)) > 1e-6 or round(e) < 1:
+            raise InputError(f"env episode_s: must be a whole multiple of control_dt ({self.control_dt:g} s), "
+                             f"got {self.episode_s:g} s")
+        if self.terrain_kind not in ("hfield", "plane"):
+            raise InputError(f"env terrain_kind: expected hfield or plane, got {self.terrain_kind!r}")
+        TerrainRanges(self.terrain_max_tilt_rad, self.terrain_roughness_m)  # validates both
+        if self.terrain_half_size_m <= self.terrain_margin_m or self.terrain_margin_m < 0:
+            raise InputError("env terrain_half_size_m: must exceed terrain_margin_m >= 0")
+        if self.hip_window_steps < 1:
+            raise InputError(f"env hip_window_steps: must be >= 1, got {self.hip_window_steps}")
+        if abs(self.latency.frame_dt_s - self.control_dt) > 1e-12:
+            object.__setattr__(self, "latency", dataclasses.replace(self.latency, frame_dt_s=self.control_dt))
+
+    @property
+    def substeps(self) -> int:
+        return int(round(self.control_dt / self.physics_dt))
+
+    @property
+    def episode_steps(self) -> int:
+        return int(round(self.episode_s / self.control_dt))
+
+    @property
+    def thread_count(self) -> int:
+        return self.threads or (os.cpu_count() or 1)
+
+    @property
+    def terrain(self) -> TerrainRanges:
+        """Tilt and roughness drawn per episode (a plane floor has no roughness)."""
+        rough = self.terrain_roughness_m if self.terrain_kind == "hfield" else 0.0
+        return TerrainRanges(self.terrain_max_tilt_rad, rough)
+
+    def with_overrides(self, overrides: typing.Mapping[str, object]) -> "EnvConfig":
+        """A copy with `name` or `group.name` (e.g. `randomisation.floor_friction`) set; unknown names raise."""
+        top, nested = {}, {}
+        known = {f.name for f in fields(self)}
+        for key, value in dict(overrides).items():
+            group, _, name = str(key).partition(".")
+            if group not in known:
+                raise InputError(f"env override {key!r}: unknown name; known: {', '.join(sorted(known))}")
+            if name:
+                if group not in _NESTED:
+                    raise InputError(f"env override {key!r}: {group} has no fields")
+                sub = {f.name for f in fields(_NESTED[group])}
+                if name not in sub:
+                    raise InputError(f"env override {key!r}: unknown name; {group} has {', '.join(sorted(sub))}")
+                nested.setdefault(group, {})[name] = value
+            else:
+                top[group] = value
+        for group, vals in nested.items():
+            base = top.get(group, getattr(self, group))
+            base = _nested(group, base, _NESTED[group])
+            top[group] = dataclasses.replace(base, **vals)
+        return dataclasses.replace(self, **top)
+
+    def robot_config(self):
+        """The simulate.model RobotConfig matching this environment (timestep, floor)."""
+        from .model import RobotConfig
+        from .terrain import TerrainConfig
+        terrain = TerrainConfig(kind=self.terrain_kind, half_size_m=self.terrain_half_size_m,
+                                roughness_m=self.terrain_roughness_m if self.terrain_kind == "hfield" else 0.0)
+        return RobotConfig(timestep_s=self.physics_dt, terrain=terrain)
+
+
+class GridCommandSampler:
+    """Default commands: a cell uniform over a grid of 0.2 m/s × 0.2 rad/s cells, the command uniform inside it.
+
+    Cell (i, j) covers v_x in [(i − ½)·0.2, (i + ½)·0.2] and likewise w_z; the default grid
+    i, j in −4..4 covers ±0.9 m/s and ±0.9 rad/s. The trainer's curriculum replaces this object.
+    """
+
+    def __init__(self, vx_cells: tuple[int, int] = (-4, 4), wz_cells: tuple[int, int] = (-4, 4),
+                 cell_size: tuple[float, float] = (0.2, 0.2)):
+        if vx_cells[0] > vx_cells[1] or wz_cells[0] > wz_cells[1]:
+            raise InputError(f"command cells: need min <= max, got {vx_cells}, {wz_cells}")
+        if min(cell_size) <= 0:
+            raise InputError(f"command cell_size: must be > 0, got {cell_size}")
+        self.vx_cells, self.wz_cells, self.cell_size = tuple(vx_cells), tuple(wz_cells), tuple(cell_size)
+
+    def sample(self, design_ids: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        n = len(design_ids)
+        cells = np.stack([rng.integers(self.vx_cells[0], self.vx_cells[1] + 1, n),
+                          rng.integers(self.wz_cells[0], self.wz_cells[1] + 1, n)], axis=1)
+        commands = (cells + rng.uniform(-0.5, 0.5, (n, 2))) * np.asarray(self.cell_size)
+        return commands, cells
+
+
+class UniformDesignSampler:
+    """Default design choice at every reset: uniform over the design set."""
+
+    def __init__(self, count: int):
+        self.count = int(count)
+
+    def __call__(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        return rng.integers(0, self.count, n)
+
+
+class LocomotionEnv(VectorEnv):
+    """N quadrupeds of a design set on randomised terrain; obs (N, 37) float32, actions (N, 8) in [−1, 1]."""
+
+    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}
+
+    def __init__(self, design_set: DesignSet, config: EnvConfig | None = None, seed: int | None = 0,
+                 models: typing.Sequence[mujoco.MjModel] | None = None):
+        from .layout import RobotLayout
+        from .model import compile_robot
+
+        if not isinstance(design_set, DesignSet):
+            raise InputError(f"design_set: expected a simulate.designs.DesignSet, got {type(design_set).__name__}")
+        config = EnvConfig() if config is None else config
+        if not isinstance(config, EnvConfig):
+            raise InputError(f"config: expected EnvConfig, got {type(config).__name__}")
+        self.design_set, self.config = design_set, config
+        self.num_envs = n = config.num_envs
+        if models is None:
+            rc = config.robot_config()
+            models = [compile_robot(leg, rc) for leg in design_set.legs]
+        models = [copy.deepcopy(m) for m in models]  # the env edits its own copies only
+        if len(models) != len(design_set):
+            raise InputError(f"models: {len(models)} compiled models for {len(design_set)} designs")
+        self.layout = lay = RobotLayout.from_model(models[0])
+        lay.check_compatible(models)
+        if not lay.free_body:
+            raise InputError("models: the environment needs a free-floating robot (RobotConfig(fixed_body=False))")
+        if lay.nstate != 1 + lay.nq + lay.nv:
+            raise InputError(f"models: unexpected state size {lay.nstate} (actuator or plugin state is not supported)")
+        for m in models:
+            m.opt.timestep = config.physics_dt
+        if config.terrain.roughness_m > 0 and lay.floor_hfield < 0:
+            raise InputError("models: terrain_roughness_m > 0 needs a heightfield floor (or terrain_kind=plane)")
+        m0 = models[0]
+        half = (m0.hfield_size[lay.floor_hfield, :2] if lay.floor_hfield >= 0 else m0.geom_size[lay.floor_geom, :2])
+        half = float(np.min(half)) if np.all(half > 0) else math.inf  # a plane of size 0 is infinite
+        self._terrain_limit_m = half - config.terrain_margin_m  # leaving |x|, |y| <= this truncates
+        self.base_models = models
+        self._base_state = np.stack([self._home_state(m) for m in models])  # (M, nstate)
+        act, dof = lay.actuator_ids, lay.joint_qvel
+        self._nominal = {  # (M, 8) identified servo values of each design's model
+            "kp": np.stack([m.actuator_gainprm[act, 0] for m in models]),
+            "damping": np.stack([m.dof_damping[dof] for m in models]),
+            "armature": np.stack([m.dof_armature[dof] for m in models]),
+            "frictionloss": np.stack([m.dof_frictionloss[dof] for m in models]),
+            "max_torque": np.stack([m.actuator_forcerange[act, 1] for m in models]),
+        }
+        self._gravity_norm = float(np.linalg.norm(models[0].opt.gravity))
+        self._hfield_cells = (models[0].hfield_nrow[lay.floor_hfield] * models[0].hfield_ncol[lay.floor_hfield]
+                              if lay.floor_hfield >= 0 else 0)
+
+        self.obs_spec: ObservationSpec = design_set.observation_spec()
+        if self.obs_spec.size != 37:
+            raise InputError(f"observation: expected 37 values, the description has {self.obs_spec.size}")
+        self.single_observation_space = gym.spaces.Box(-self.obs_spec.clip, self.obs_spec.clip, (37,), np.float32)
+        self.single_action_space = gym.spaces.Box(-1.0, 1.0, (8,), np.float32)
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, n)
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space, n)
+
+        self.command_sampler = GridCommandSampler()
+        self.design_sampler = UniformDesignSampler(len(design_set))
+        self._seed = seed
+        self._rng = np.random.default_rng(seed)
+        threads = config.thread_count
+        self._pool = mj_rollout.Rollout(nthread=threads if threads > 1 else 0)
+        self._datas = [mujoco.MjData(models[0]) for _ in range(max(threads, 1))]
+        self.models: list[mujoco.MjModel] = [None] * n  # per-env randomised copies
+        k, ns = config.substeps, lay.nstate
+        self._state = np.zeros((n, ns))
+        self._warmstart = np.zeros((n, lay.nv))
+        self._ctrl = np.zeros((n, k, lay.nu))
+        self._out_state = np.zeros((n, k, ns))
+        self._out_sensor = np.zeros((n, k, lay.nsensordata))
+        self._latency = LatencyBuffer(n, sum(s for _, s in SENSOR_FRAME), config.latency)
+        self._hip_hist = np.zeros((n, config.hip_window_steps, 4))
+        self._hip_sum = np.zeros((n, 4))
+        self._hip_count = np.zeros(n, dtype=np.int64)
+        self._hip_head = 0
+        self.design_ids = np.zeros(n, dtype=np.int64)
+        self.commands = np.zeros((n, 2))
+        self.cells = np.zeros((n, 2), dtype=np.int64)
+        self.step_count = np.zeros(n, dtype=np.int64)
+        self._episode_limit = np.full(n, config.episode_steps, dtype=np.int64)
+        self._q_offset = np.zeros((n, 8))
+        self._input_range = np.zeros(n)
+        self._design_vec = np.zeros((n, 5))
+        self._gdir = np.zeros((n, 3))  # unit gravity direction in the floor (= world) frame
+        self._damping = np.zeros((n, 8))
+        self._last_action = np.zeros((n, 8))
+        self._acc = {"tracking": np.zeros(n), "power": np.zeros(n), "velocity": np.zeros((n, 3)),
+                     "terms": np.zeros((n, len(R.TERM_NAMES)))}
+        self._expected_time = np.zeros(n)
+        self._ready = False
+
+    # -- set-up helpers ---------------------------------------------------------------------------
+    def _home_state(self, m: mujoco.MjModel) -> np.ndarray:
+        d = mujoco.MjData(m)
+        mujoco.mj_resetDataKeyframe(m, d, self.layout.home_key)
+        s = np.empty(self.layout.nstate)
+        mujoco.mj_getState(m, d, s, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        return s
+
+    def describe(self) -> dict:
+        """The observation/action contract, for exporting policies and for the robot runtime."""
+        return {
+            "task": "quadruped locomotion",
+            "observation": self.obs_spec.to_dict(),
+            "action": {"size": 8, "names": list(JOINT_NAMES), "scale": ACTION_SCALE_RAD, "offset": "q_offset",
+                       "low": -1.0, "high": 1.0, "unit": "rad",
+                       "formula": "desired joint angle = 0.5·a + q_offset (0 for hips, input_range/2 for knees)"},
+            "design": {"names": list(self.obs_spec.term("design").labels), "min": list(self.design_set.norm_min),
+                       "max": list(self.design_set.norm_max), "set": self.design_set.vectors.tolist()},
+            "control_rate_hz": 1.0 / self.config.control_dt,
+            "physics_dt_s": self.config.physics_dt,
+        }
+
+    # -- gymnasium API --------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start every env anew; options {"stagger_episodes": True} cuts the first episodes at random
+        lengths so that later resets spread evenly over steps (steady-state training and benchmarks)."""
+        options = dict(options or {})
+        unknown = sorted(set(options) - {"stagger_episodes"})
+        if unknown:
+            raise InputError(f"reset options: unknown {', '.join(unknown)}; known: stagger_episodes")
+        if seed is not None:
+            self._seed = seed
+            self._rng = np.random.default_rng(seed)
+        n = self.num_envs
+        self._latency.head = 0
+        self._hip_head = 0
+        self._hip_hist[:] = 0.0
+        self._hip_sum[:] = 0.0
+        ids = np.arange(n)
+        obs = np.zeros((n, 37), dtype=np.float32)
+        self._reset_envs(ids, obs)
+        if options.get("stagger_episodes"):
+            # first episodes are cut short at random lengths, so resets spread evenly over the steps
+            self._episode_limit[:] = self._rng.integers(1, self.config.episode_steps + 1, n)
+        self._ready = True
+        return obs, {"design_ids": self.design_ids.copy(), "commands": self.commands.copy(),
+                     "cells": self.cells.copy()}
+
+    def step(self, actions):
+        if not self._ready:
+            raise InputError("step() before reset(): call env.reset(seed=...) first")
+        cfg, lay, n = self.config, self.layout, self.num_envs
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != (n, 8):
+            raise InputError(f"actions: expected shape ({n}, 8), got {a.shape}")
+        a = np.clip(np.nan_to_num(a, nan=0.0), -1.0, 1.0)
+        desired = ACTION_SCALE_RAD * a + self._q_offset
+        self._ctrl[:, :, lay.actuator_ids] = desired[:, None, :]
+
+        self._pool.rollout(self.models, self._datas, self._state, self._ctrl, nstep=cfg.substeps,
+                           initial_warmstart=self._warmstart, state=self._out_state,
+                           sensordata=self._out_sensor, skip_checks=True)
+        st, sens = self._out_state, self._out_sensor
+        last_state = st[:, -1]
+        self._expected_time += cfg.control_dt
+
+        # instability: non-finite, a warning stopped the rollout (time did not advance), runaway
+        qp0, qv0 = 1, 1 + lay.nq  # state = [time, qpos, qvel]
+        # (a NaN inside the rollout makes MuJoCo reset that env and warn, which shows as a stall)
+        finite = np.isfinite(last_state).all(axis=1) & np.isfinite(sens[:, -1]).all(axis=1)
+        with np.errstate(invalid="ignore"):
+            stalled = np.abs(last_state[:, 0] - self._expected_time) > 0.5 * cfg.physics_dt
+            runaway = np.abs(last_state[:, qv0:]).max(axis=1) > cfg.max_joint_speed_rad_s
+            z = last_state[:, qp0 + lay.root_qpos[2]]
+            runaway |= (z > cfg.max_body_height_m) | (z < -0.2)
+        terminated = ~finite | stalled | runaway
+        if terminated.any():  # keep NaN out of rewards and observations of the ended episodes
+            bad = terminated[:, None, None]
+            st = np.where(bad, self._state[:, None, :], st)
+            sens = np.where(bad, 0.0, sens)
+            last_state = st[:, -1]
+
+        # what the robot would sense now, from the state at the end of the policy step (MuJoCo's
+        # sensordata is computed before each step's integration, one physics step older)
+        q = last_state[:, qp0 + lay.joint_qpos]
+        qd = last_state[:, qv0 + lay.joint_qvel]
+        quat = last_state[:, qp0 + lay.root_qpos[3:7]]
+        gyro = last_state[:, qv0 + lay.root_qvel[3:6]]  # free joint angular velocity is body-frame
+        gravity = rotate_into_body(quat, self._gdir)
+        floor_normal = rotate_into_body(quat, _UP)  # tilt lives in gravity: the floor is world xy
+        # body-frame velocity averaged over the physics steps of this policy step
+        quat_k = st[:, :, qp0 + lay.root_qpos[3:7]]
+        vel_body = rotate_into_body(quat_k, st[:, :, qv0 + lay.root_qvel[0:3]]).mean(axis=1)
+        wz = st[:, :, qv0 + lay.root_qvel[5]].mean(axis=1)
+        # net servo torque and joint velocity at the same instants (sensordata of each physics step)
+        joint_vel_k = sens[:, :, lay.joint_vel]
+        torque_k = sens[:, :, lay.actuator_force] - self._damping[:, None, :] * joint_vel_k
+
+        hips = q[:, HIP_INDEX]
+        self._hip_sum += hips - self._hip_hist[:, self._hip_head]  # running sum over the window
+        self._hip_hist[:, self._hip_head] = hips
+        self._hip_head = (self._hip_head + 1) % cfg.hip_window_steps
+        self._hip_count += 1
+        hip_mean = self._hip_sum / np.minimum(self._hip_count, cfg.hip_window_steps)[:, None]
+
+        res = R.compute(v_x=vel_body[:, 0], w_z=wz, command=self.commands,
+                        floor_normal_body=floor_normal, hip_mean_rad=hip_mean,
+                        knee_rad=q[:, KNEE_INDEX], input_range_rad=self._input_range,
+                        self_collision_count=lay.self_collisions(sens).mean(axis=1), action=a,
+                        previous_action=self._last_action, dt_s=cfg.control_dt, torque_nm=torque_k,
+                        joint_vel=joint_vel_k, weights=cfg.rewards)
+        reward = np.where(terminated, 0.0, res.total)
+        power = res.raw["joint_power"]
+
+        weighted = {t: np.where(terminated, 0.0, res.weighted[t]) for t in R.TERM_NAMES}
+        self._last_action = a
+        self.step_count += 1
+        acc = self._acc
+        acc["tracking"] += res.tracking
+        acc["power"] += power
+        acc["velocity"] += vel_body
+        acc["terms"] += np.stack([weighted[t] for t in R.TERM_NAMES], axis=1)
+
+        # observation from delayed, noisy sensors
+        frame = np.concatenate([q, qd, gravity, gyro], axis=1)
+        self._latency.push(frame)
+        obs = self._observe(self._latency.read(self._latency.step_delay_s(self._rng)))
+
+        pos = last_state[:, qp0 + lay.root_qpos[0:2]]
+        limit = self._terrain_limit_m
+        off_terrain = (np.abs(pos[:, 0]) > limit) | (np.abs(pos[:, 1]) > limit)
+        truncated = ((self.step_count >= self._episode_limit) | off_terrain) & ~terminated
+        done = terminated | truncated
+
+        self._state[:] = last_state
+        if cfg.substeps > 1:  # qacc of the last physics step warm-starts the next call's solver
+            with np.errstate(invalid="ignore", over="ignore"):
+                np.subtract(st[:, -1, 1 + lay.nq:], st[:, -2, 1 + lay.nq:], out=self._warmstart)
+            self._warmstart *= 1.0 / cfg.physics_dt
+        info = {"reward_terms": weighted,
+                "tracking": res.tracking, "final_obs": np.zeros_like(obs), "_final_obs": done.copy()}
+        ids = np.flatnonzero(done)
+        info["episodes"] = self._episode_summary(ids, terminated[ids])
+        if ids.size:
+            info["final_obs"][ids] = obs[ids]
+            self._reset_envs(ids, obs)
+        return obs, reward.astype(np.float32), terminated, truncated, info
+
+    def close(self, **kwargs):
+        if getattr(self, "_pool", None) is not None:
+            self._pool.close()
+            self._pool = None
+        self.closed = True
+
+    # -- internals --------------------------------------------------------------------------------
+    def _observe(self, sensed: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """Observation rows from sensor frames (n, 22) (noise added here) for env rows (all by default)."""
+        rows = slice(None) if rows is None else rows
+        m = sensed.shape[0]
+        noise = self.config.noise.sample(m, self._rng)
+        parts, start = {}, 0
+        for name, size in SENSOR_FRAME:
+            parts[name] = sensed[:, start:start + size] + noise[name]
+            start += size
+        parts["command"] = self.commands[rows]
+        parts["last_action"] = self._last_action[rows]
+        parts["design"] = self._design_vec[rows]
+        return self.obs_spec.build(parts, {"q_offset": self._q_offset[rows]})
+
+    def _episode_summary(self, ids: np.ndarray, terminated: np.ndarray) -> dict:
+        length = self.step_count[ids].astype(np.int64)
+        denom = np.maximum(length, 1)[:, None]
+        acc = self._acc
+        tracking = np.where(terminated, 0.0, acc["tracking"][ids] / denom[:, 0])
+        terms = acc["terms"][ids] / denom
+        return {
+            "env_ids": ids.copy(), "design_ids": self.design_ids[ids].copy(), "cells": self.cells[ids].copy(),
+            "commands": self.commands[ids].copy(), "mean_tracking_reward": tracking, "length": length,
+            "terminated": terminated.copy(), "mean_power_w": acc["power"][ids] / denom[:, 0],
+            "mean_body_velocity": acc["velocity"][ids] / denom,
+            "reward_terms": {t: terms[:, k] for k, t in enumerate(R.TERM_NAMES)},
+        }
+
+    def _reset_envs(self, ids: np.ndarray, obs: np.ndarray) -> None:
+        """New episodes for envs `ids`: design, randomised model copy, start state, command; writes obs[ids]."""
+        cfg, lay, rng = self.config, self.layout, self._rng
+        k = ids.size
+        designs = np.asarray(self.design_sampler(k, rng), dtype=np.int64)
+        if designs.shape != (k,) or designs.min(initial=0) < 0 or designs.max(initial=0) >= len(self.design_set):
+            raise InputError(f"design_sampler: expected {k} design indices in [0, {len(self.design_set)})")
+        rnd = sample_randomisation(cfg.randomisation, cfg.terrain, k, rng)
+        nom = {key: v[designs] for key, v in self._nominal.items()}
+        kp = nom["kp"] * rnd.kp_scale
+        damping = nom["damping"] * rnd.damping_scale
+        armature = nom["armature"] * rnd.armature_scale
+        friction = nom["frictionloss"] * rnd.friction_scale
+        torque = nom["max_torque"] * rnd.torque_limit_scale
+        from .terrain import tilted_gravity
+        gravity = tilted_gravity(rnd.floor_roll_rad, rnd.floor_pitch_rad, self._gravity_norm)
+        act, dof, floor = lay.actuator_ids, lay.joint_qvel, lay.floor_geom
+        hf = lay.floor_hfield
+        for j, (i, d) in enumerate(zip(ids, designs)):
+            m = copy.deepcopy(self.base_models[d])
+            m.actuator_gainprm[act, 0] = kp[j]
+            m.actuator_biasprm[act, 1] = -kp[j]
+            m.dof_damping[dof] = damping[j]
+            m.dof_armature[dof] = armature[j]
+            m.dof_frictionloss[dof] = friction[j]
+            m.actuator_forcerange[act, 0] = -torque[j]
+            m.actuator_forcerange[act, 1] = torque[j]
+            m.geom_friction[floor, 0] = rnd.floor_friction[j]
+            m.opt.gravity[:] = gravity[j]
+            if hf >= 0:
+                m.hfield_size[hf, 2] = max(rnd.roughness_m[j], 1e-9)
+                heights = rng.random(self._hfield_cells, dtype=np.float32)
+                heights[0] = 1.0
+                adr = m.hfield_adr[hf]
+                m.hfield_data[adr:adr + self._hfield_cells] = heights
+            self.models[i] = m
+        # start state: home pose, random yaw about the floor normal, at rest
+        state = self._base_state[designs].copy()
+        yaw = rnd.start_yaw_rad
+        qa = 1 + lay.root_qpos
+        state[:, qa[3]] = np.cos(0.5 * yaw)
+        state[:, qa[4]] = 0.0
+        state[:, qa[5]] = 0.0
+        state[:, qa[6]] = np.sin(0.5 * yaw)
+        self._state[ids] = state
+        self._warmstart[ids] = 0.0
+        self._expected_time[ids] = state[:, 0]
+        self.design_ids[ids] = designs
+        vec = self.design_set.vectors[designs]
+        self._design_vec[ids] = vec
+        self._input_range[ids] = vec[:, 2]
+        self._q_offset[ids] = q_offset(vec[:, 2])
+        self._gdir[ids] = gravity / self._gravity_norm
+        self._damping[ids] = damping
+        self._last_action[ids] = 0.0
+        self.step_count[ids] = 0
+        self._episode_limit[ids] = cfg.episode_steps
+        self._hip_hist[ids] = 0.0
+        self._hip_sum[ids] = 0.0
+        self._hip_count[ids] = 0
+        for v in self._acc.values():
+            v[ids] = 0.0
+        commands, cells = self.command_sampler.sample(designs, rng)
+        commands, cells = np.asarray(commands, dtype=float), np.asarray(cells, dtype=np.int64)
+        if commands.shape != (k, 2) or cells.shape != (k, 2):
+            raise InputError(f"command_sampler: expected ({k}, 2) commands and cells, got {commands.shape}, "
+                             f"{cells.shape}")
+        self.commands[ids] = commands
+        self.cells[ids] = cells
+        # first observation: sensors at the start state (joint angles of the home pose, at rest)
+        q0 = state[:, 1 + lay.joint_qpos]
+        quat = state[:, qa[3]:qa[3] + 4]
+        frame = np.concatenate([q0, np.zeros((k, 8)), rotate_into_body(quat, self._gdir[ids]), np.zeros((k, 3))],
+                               axis=1)
+        self._latency.reset(ids, frame, rng)
+        obs[ids] = self._observe(frame, ids)

@@ -1,0 +1,261 @@
+"""The policy observation, built from named parts by a description that simulation and robot share.
+
+The description (order, size, scale, offset, clip) is data, exportable to JSON, so the robot
+runtime builds exactly the vector the policy was trained on: obs = clip((x - offset) * scale).
+A term's offset is a constant vector, optionally plus a per-environment offset supplied at build
+time by name (the knees' q_offset = θ_faf'/2 differs from design to design).
+
+Layout of platform.md (37 values): command [v_x·2, w_z·0.25]; joint angles q − q_offset ×1;
+joint velocities ×0.05; gravity direction in the body frame; body angular velocity ×0.25;
+last action; design vector scaled to [−1, 1] by the min and max of the design set; all clipped to ±3.
+Joint order (hip, knee) for front-left, front-right, rear-left, rear-right.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from laminate.errors import InputError
+
+JOINT_NAMES = ("fl_hip", "fl_knee", "fr_hip", "fr_knee", "rl_hip", "rl_knee", "rr_hip", "rr_knee")
+HIP_INDEX = np.array([0, 2, 4, 6])
+KNEE_INDEX = np.array([1, 3, 5, 7])
+DESIGN_VECTOR_FIELDS = ("travel_offset", "travel_length", "input_range", "parallel_stiffness", "series_stiffness")
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class ObsTerm:
+    """One block of the observation: value = (x - offset - per_env_offset[name]) * scale."""
+
+    name: str
+    size: int
+    scale: tuple[float, ...]
+    offset: tuple[float, ...]
+    per_env_offset: str | None = None  # name of an (N, size) array given at build time
+    sensor: bool = False  # measured by the robot's sensors (delayed by latency, noisy in simulation)
+    labels: tuple[str, ...] = ()
+
+    def __post_init__(self):
+        if not self.name or not isinstance(self.name, str):
+            raise InputError(f"observation term: name must be a non-empty string, got {self.name!r}")
+        if int(self.size) != self.size or self.size <= 0:
+            raise InputError(f"observation term {self.name}: size must be a positive integer, got {self.size}")
+        for what in ("scale", "offset"):
+            v = getattr(self, what)
+            v = (float(v),) * self.size if np.isscalar(v) else tuple(float(x) for x in v)
+            if len(v) != self.size:
+                raise InputError(f"observation term {self.name}: {what} has {len(v)} values, expected {self.size}")
+            if not all(math.isfinite(x) for x in v):
+                raise InputError(f"observation term {self.name}: {what} must be finite, got {v}")
+            object.__setattr__(self, what, v)
+        labels = tuple(self.labels) or tuple(f"{self.name}[{i}]" for i in range(self.size))
+        if len(labels) != self.size:
+            raise InputError(f"observation term {self.name}: {len(labels)} labels for size {self.size}")
+        object.__setattr__(self, "labels", labels)
+
+
+@dataclass(frozen=True)
+class ObservationSpec:
+    """Ordered observation terms plus a symmetric clip; builds (N, D) float32 observations."""
+
+    terms: tuple[ObsTerm, ...]
+    clip: float = 3.0
+    _slices: dict = field(default=None, init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "terms", tuple(self.terms))
+        names = [t.name for t in self.terms]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise InputError(f"observation: duplicate term name(s) {', '.join(dup)}")
+        if not self.terms:
+            raise InputError("observation: needs at least one term")
+        if not (self.clip > 0):
+            raise InputError(f"observation clip: must be > 0, got {self.clip}")
+        slices, start = {}, 0
+        for t in self.terms:
+            slices[t.name] = slice(start, start + t.size)
+            start += t.size
+        object.__setattr__(self, "_slices", slices)
+        object.__setattr__(self, "_scale", np.concatenate([t.scale for t in self.terms]))
+        object.__setattr__(self, "_offset", np.concatenate([t.offset for t in self.terms]))
+
+    @property
+    def size(self) -> int:
+        return sum(t.size for t in self.terms)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(t.name for t in self.terms)
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        return tuple(label for t in self.terms for label in t.labels)
+
+    def slice(self, name: str) -> slice:
+        try:
+            return self._slices[name]
+        except KeyError:
+            raise InputError(f"observation: unknown term {name!r}; known: {', '.join(self.names)}") from None
+
+    def term(self, name: str) -> ObsTerm:
+        self.slice(name)  # raises for unknown names
+        return self.terms[self.names.index(name)]
+
+    def sensor_terms(self) -> tuple[str, ...]:
+        return tuple(t.name for t in self.terms if t.sensor)
+
+    def build(self, values: Mapping[str, np.ndarray], per_env_offsets: Mapping[str, np.ndarray] | None = None,
+              out: np.ndarray | None = None) -> np.ndarray:
+        """Observation (N, D) float32 from raw parts {term: (N, size)} (SI units, before scaling)."""
+        per_env_offsets = per_env_offsets or {}
+        missing = [t.name for t in self.terms if t.name not in values]
+        if missing:
+            raise InputError(f"observation: missing value(s) for {', '.join(missing)}")
+        first = np.asarray(values[self.terms[0].name])
+        n = first.shape[0] if first.ndim == 2 else 1
+        raw = np.empty((n, self.size), dtype=np.float64)
+        for t in self.terms:
+            s = self._slices[t.name]
+            v = np.asarray(values[t.name], dtype=np.float64)
+            if v.shape[-1] != t.size:
+                raise InputError(f"observation: {t.name} has {v.shape[-1]} values per row, expected {t.size}")
+            raw[:, s] = v
+            if t.per_env_offset is not None:
+                try:
+                    raw[:, s] -= per_env_offsets[t.per_env_offset]
+                except KeyError:
+                    raise InputError(f"observation: term {t.name} needs the per-environment offset "
+                                     f"{t.per_env_offset!r}") from None
+        raw -= self._offset
+        raw *= self._scale
+        np.clip(raw, -self.clip, self.clip, out=raw)
+        if out is None:
+            return raw.astype(np.float32)
+        out[...] = raw
+        return out
+
+    def split(self, obs: np.ndarray) -> dict[str, np.ndarray]:
+        """Observation rows back into scaled terms {name: (N, size)} (for reading and plotting)."""
+        obs = np.atleast_2d(obs)
+        return {t.name: obs[:, self._slices[t.name]] for t in self.terms}
+
+    # -- JSON -----------------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        return {
+            "format": "legs-observation",
+            "version": FORMAT_VERSION,
+            "size": self.size,
+            "clip": self.clip,
+            "formula": "clip((x - offset - per_env_offset) * scale, -clip, clip)",
+            "terms": [{"name": t.name, "size": t.size, "scale": list(t.scale), "offset": list(t.offset),
+                       "per_env_offset": t.per_env_offset, "sensor": t.sensor, "labels": list(t.labels)}
+                      for t in self.terms],
+        }
+
+    def to_json(self, indent: int = 1) -> str:
+        return json.dumps(self.to_dict(), indent=indent)
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> "ObservationSpec":
+        if not isinstance(d, Mapping) or d.get("format") != "legs-observation":
+            raise InputError("observation description: not a legs-observation document")
+        if d.get("version") != FORMAT_VERSION:
+            raise InputError(f"observation description: version {d.get('version')!r} not supported "
+                             f"(expected {FORMAT_VERSION})")
+        try:
+            terms = tuple(ObsTerm(name=t["name"], size=int(t["size"]), scale=tuple(t["scale"]),
+                                  offset=tuple(t["offset"]), per_env_offset=t.get("per_env_offset"),
+                                  sensor=bool(t.get("sensor", False)), labels=tuple(t.get("labels", ())))
+                          for t in d["terms"])
+        except (KeyError, TypeError) as e:
+            raise InputError(f"observation description: malformed term ({e})") from None
+        spec = cls(terms, clip=float(d.get("clip", 3.0)))
+        if "size" in d and int(d["size"]) != spec.size:
+            raise InputError(f"observation description: size {d['size']} does not match its terms ({spec.size})")
+        return spec
+
+    @classmethod
+    def from_json(cls, text: str) -> "ObservationSpec":
+        try:
+            d = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise InputError(f"observation description: invalid JSON ({e.msg} at line {e.lineno})") from None
+        return cls.from_dict(d)
+
+    def save(self, path: str | Path) -> Path:
+        from laminate.fileio import atomic_write, ensure_writable_file
+        return atomic_write(ensure_writable_file(path), self.to_json() + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> "ObservationSpec":
+        try:
+            text = Path(path).read_text()
+        except OSError as e:
+            raise InputError(f"{path}: cannot read ({e.strerror})") from None
+        return cls.from_json(text)
+
+
+def design_normalisation(lo: Sequence[float], hi: Sequence[float]) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(offset, scale) mapping [lo, hi] to [−1, 1] per field; a field constant over the set maps to 0."""
+    lo = np.asarray(lo, dtype=float)
+    hi = np.asarray(hi, dtype=float)
+    if lo.shape != (5,) or hi.shape != (5,):
+        raise InputError(f"design normalisation: expected 5 minima and 5 maxima, got {lo.shape} and {hi.shape}")
+    if np.any(hi < lo) or not np.all(np.isfinite(lo)) or not np.all(np.isfinite(hi)):
+        raise InputError(f"design normalisation: need finite min <= max per field, got min {lo} max {hi}")
+    span = hi - lo
+    scale = np.where(span > 0, 2.0 / np.where(span > 0, span, 1.0), 0.0)
+    return tuple((0.5 * (lo + hi)).tolist()), tuple(scale.tolist())
+
+
+def platform_spec(design_min: Sequence[float], design_max: Sequence[float], clip: float = 3.0) -> ObservationSpec:
+    """The 37-value observation of platform.md for a design set with the given per-field min and max."""
+    d_offset, d_scale = design_normalisation(design_min, design_max)
+    joints = JOINT_NAMES
+    return ObservationSpec((
+        ObsTerm("command", 2, (2.0, 0.25), (0.0, 0.0), labels=("v_x_cmd", "w_z_cmd")),
+        ObsTerm("joint_pos", 8, 1.0, 0.0, per_env_offset="q_offset", sensor=True,
+                labels=tuple(f"q_{j}" for j in joints)),
+        ObsTerm("joint_vel", 8, 0.05, 0.0, sensor=True, labels=tuple(f"qd_{j}" for j in joints)),
+        ObsTerm("gravity", 3, 1.0, 0.0, sensor=True, labels=("g_x", "g_y", "g_z")),
+        ObsTerm("angular_velocity", 3, 0.25, 0.0, sensor=True, labels=("w_x", "w_y", "w_z")),
+        ObsTerm("last_action", 8, 1.0, 0.0, labels=tuple(f"a_{j}" for j in joints)),
+        ObsTerm("design", 5, d_scale, d_offset, labels=DESIGN_VECTOR_FIELDS),
+    ), clip=clip)
+
+
+def q_offset(input_range_rad: np.ndarray | float) -> np.ndarray:
+    """Joint offsets (N, 8): 0 for hips, θ_faf'/2 for knees; desired angle = 0.5·a + q_offset."""
+    r = np.atleast_1d(np.asarray(input_range_rad, dtype=float))
+    out = np.zeros((r.shape[0], 8))
+    out[:, KNEE_INDEX] = 0.5 * r[:, None]
+    return out
+
+
+def gravity_in_body(quat_wxyz: np.ndarray) -> np.ndarray:
+    """Unit gravity direction (N, 3) in the body frame from body orientations (N, 4), w first."""
+    return rotate_into_body(quat_wxyz, np.array([0.0, 0.0, -1.0]))
+
+
+def rotate_into_body(quat_wxyz: np.ndarray, v_world: np.ndarray) -> np.ndarray:
+    """R(q)^T v for each row: a world vector (3,) or (N, 3) expressed in the body frame."""
+    q = np.asarray(quat_wxyz, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    v = np.broadcast_to(np.asarray(v_world, dtype=float), q.shape[:-1] + (3,))
+    vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
+    # columns of R are the body axes in world; R^T v = dot of v with each body axis
+    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    r10, r11, r12 = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    r20, r21, r22 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    return np.stack([r00 * vx + r10 * vy + r20 * vz,
+                     r01 * vx + r11 * vy + r21 * vz,
+                     r02 * vx + r12 * vy + r22 * vz], axis=-1)

@@ -1,0 +1,166 @@
+"""Domain randomisation and sensor noise of platform.md: ranges as frozen values, sampled per episode.
+
+Ranges are validated when they are made (min > max, negative friction, non-positive scales raise
+InputError), so an impossible configuration fails before any simulation starts. Sampling is
+vectorised: one call draws the parameters of every environment being reset.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from laminate.errors import InputError
+
+NUM_JOINTS = 8
+
+
+def _range(name: str, value, lower: float | None = None, upper: float | None = None,
+           strict_lower: bool = False) -> tuple[float, float]:
+    """A validated (min, max) pair; a single number means a fixed value."""
+    if isinstance(value, str):
+        value = [v for v in value.replace(":", ",").split(",") if v.strip()]
+    if np.isscalar(value):
+        value = (value, value)
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected (min, max), got {value!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise InputError(f"{name}: range must be finite, got ({lo}, {hi})")
+    if lo > hi:
+        raise InputError(f"{name}: min {lo} > max {hi}")
+    if lower is not None and (lo < lower or (strict_lower and lo <= lower)):
+        raise InputError(f"{name}: values must be {'>' if strict_lower else '>='} {lower}, got min {lo}")
+    if upper is not None and hi > upper:
+        raise InputError(f"{name}: values must be <= {upper}, got max {hi}")
+    return (lo, hi)
+
+
+def _number(name: str, value, lower: float | None = None, upper: float | None = None) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise InputError(f"{name}: must be finite, got {x}")
+    if lower is not None and x < lower:
+        raise InputError(f"{name}: must be >= {lower}, got {x}")
+    if upper is not None and x > upper:
+        raise InputError(f"{name}: must be <= {upper}, got {x}")
+    return x
+
+
+@dataclass(frozen=True)
+class RandomisationRanges:
+    """Per-episode ranges. Servo terms are factors on the identified values (each servo drawn alone)."""
+
+    servo_kp_scale: tuple[float, float] = (0.9, 1.1)
+    servo_damping_scale: tuple[float, float] = (0.9, 1.1)
+    servo_armature_scale: tuple[float, float] = (0.9, 1.1)
+    servo_friction_scale: tuple[float, float] = (0.9, 1.1)
+    servo_torque_limit_scale: tuple[float, float] = (0.9, 1.1)
+    floor_friction: tuple[float, float] = (0.4, 1.0)
+    start_yaw_rad: tuple[float, float] = (-math.pi, math.pi)
+
+    def __post_init__(self):
+        for f in fields(self):
+            name = f"randomisation.{f.name}"
+            if f.name.endswith("_scale"):
+                v = _range(name, getattr(self, f.name), lower=0.0, strict_lower=True)
+            elif f.name == "floor_friction":
+                v = _range(name, getattr(self, f.name), lower=0.0, strict_lower=True)
+            else:
+                v = _range(name, getattr(self, f.name), lower=-10 * math.pi, upper=10 * math.pi)
+            object.__setattr__(self, f.name, v)
+
+    @classmethod
+    def none(cls) -> "RandomisationRanges":
+        """Nominal values only (for fidelity checks and scripted demos)."""
+        return cls(servo_kp_scale=(1, 1), servo_damping_scale=(1, 1), servo_armature_scale=(1, 1),
+                   servo_friction_scale=(1, 1), servo_torque_limit_scale=(1, 1), floor_friction=(1.0, 1.0),
+                   start_yaw_rad=(0.0, 0.0))
+
+
+@dataclass(frozen=True)
+class TerrainRanges:
+    """Floor roll and pitch uniform in ±max_tilt_rad, bump heights uniform in [0, roughness_m]."""
+
+    max_tilt_rad: float = 0.0873
+    roughness_m: float = 0.01
+
+    def __post_init__(self):
+        object.__setattr__(self, "max_tilt_rad", _number("terrain.max_tilt_rad", self.max_tilt_rad, 0.0, 0.5))
+        object.__setattr__(self, "roughness_m", _number("terrain.roughness_m", self.roughness_m, 0.0, 0.05))
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """Uniform noise half-widths added to the sensed observation every policy step (SI units)."""
+
+    joint_pos_rad: float = 0.05
+    joint_vel_rad_s: float = 1.0
+    gravity_g: float = 0.05
+    angular_velocity_rad_s: float = 0.2
+
+    def __post_init__(self):
+        for f in fields(self):
+            object.__setattr__(self, f.name, _number(f"noise.{f.name}", getattr(self, f.name), 0.0))
+
+    @classmethod
+    def none(cls) -> "SensorNoise":
+        return cls(0.0, 0.0, 0.0, 0.0)
+
+    def sample(self, n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        """Noise for n environments, keyed by observation term name."""
+        u = rng.uniform(-1.0, 1.0, size=(n, 22))
+        return {"joint_pos": u[:, 0:8] * self.joint_pos_rad,
+                "joint_vel": u[:, 8:16] * self.joint_vel_rad_s,
+                "gravity": u[:, 16:19] * self.gravity_g,
+                "angular_velocity": u[:, 19:22] * self.angular_velocity_rad_s}
+
+
+@dataclass(frozen=True)
+class EpisodeRandomisation:
+    """Parameters drawn for n episodes; servo factors are (n, 8) in joint order, the rest (n,)."""
+
+    kp_scale: np.ndarray
+    damping_scale: np.ndarray
+    armature_scale: np.ndarray
+    friction_scale: np.ndarray
+    torque_limit_scale: np.ndarray
+    floor_friction: np.ndarray
+    floor_roll_rad: np.ndarray
+    floor_pitch_rad: np.ndarray
+    start_yaw_rad: np.ndarray
+    roughness_m: np.ndarray  # bump height amplitude of this episode's floor
+
+    def __len__(self) -> int:
+        return int(self.floor_friction.shape[0])
+
+    def row(self, i: int) -> dict:
+        return {f.name: getattr(self, f.name)[i] for f in fields(self)}
+
+
+def sample(ranges: RandomisationRanges, terrain: TerrainRanges, n: int,
+           rng: np.random.Generator) -> EpisodeRandomisation:
+    """Draw the randomised parameters of n new episodes (vectorised)."""
+
+    def u(r, shape):
+        return rng.uniform(r[0], r[1], size=shape)
+
+    t = terrain.max_tilt_rad
+    return EpisodeRandomisation(
+        kp_scale=u(ranges.servo_kp_scale, (n, NUM_JOINTS)),
+        damping_scale=u(ranges.servo_damping_scale, (n, NUM_JOINTS)),
+        armature_scale=u(ranges.servo_armature_scale, (n, NUM_JOINTS)),
+        friction_scale=u(ranges.servo_friction_scale, (n, NUM_JOINTS)),
+        torque_limit_scale=u(ranges.servo_torque_limit_scale, (n, NUM_JOINTS)),
+        floor_friction=u(ranges.floor_friction, (n,)),
+        floor_roll_rad=u((-t, t), (n,)),
+        floor_pitch_rad=u((-t, t), (n,)),
+        start_yaw_rad=u(ranges.start_yaw_rad, (n,)),
+        roughness_m=np.full(n, terrain.roughness_m),
+    )

@@ -1,0 +1,25 @@
+"""The fabrication and PRBM examples run."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run(script, *args):
+    return subprocess.run([sys.executable, str(ROOT / "examples" / script), *map(str, args)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_fabricate_leg_example(tmp_path):
+    r = _run("fabricate_leg.py", tmp_path / "out")
+    assert r.returncode == 0, r.stderr
+    assert "manifest.json" in r.stdout and (tmp_path / "out" / "07_stiffener.dxf").exists()
+    assert "femur" in r.stdout
+
+
+def test_prbm_check_example():
+    r = _run("prbm_check.py")
+    assert r.returncode == 0, r.stderr
+    assert "parallel_spring" in r.stdout and "safety factor" in r.stdout

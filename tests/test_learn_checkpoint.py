@@ -1,0 +1,71 @@
+"""Checkpoints: atomic, complete, and a resumed run makes exactly the update the uninterrupted run makes."""
+
+import shutil
+
+import pytest
+import torch
+
+from laminate.errors import InputError
+from learn.checkpoint import load_checkpoint
+from learn.config import TrainConfig
+from learn.train import Trainer
+
+CFG = TrainConfig(task="toy", num_envs=16, num_steps=30, max_updates=20, hidden_sizes=(32, 32),
+                  num_delegates=2, checkpoint_every=2, torch_threads=1, seed=3)
+
+
+def test_resume_gives_identical_next_update(tmp_path):
+    a_dir, b_dir = tmp_path / "a", tmp_path / "b"
+    a = Trainer(CFG, a_dir, console=None, tensorboard=False)
+    a.run(updates=4)  # checkpoints at 2 and 4
+    shutil.copytree(a_dir, b_dir)  # "the run was killed right after the checkpoint"
+    a.run(updates=2)
+    b = Trainer(CFG, b_dir, resume=True, console=None, tensorboard=False)
+    assert b.update == 4
+    b.run(updates=2)
+    pa, pb = a.policy.state_dict(), b.policy.state_dict()
+    assert all(torch.equal(pa[k], pb[k]) for k in pa)
+    assert a.ppo.learning_rate == b.ppo.learning_rate
+    oa, ob = a.ppo.optimizer.state_dict()["state"], b.ppo.optimizer.state_dict()["state"]
+    assert all(torch.equal(oa[k]["exp_avg"], ob[k]["exp_avg"]) for k in oa)
+    assert (a.curriculum.ema == b.curriculum.ema).all() and (a.curriculum.active == b.curriculum.active).all()
+    assert (a.global_step, a.episodes) == (b.global_step, b.episodes)
+    assert torch.equal(a.obs, b.obs)
+    # metrics of the resumed run continue without duplicates
+    lines = (b_dir / "metrics.jsonl").read_text().splitlines()
+    assert len(lines) == 6
+
+
+def test_checkpoint_contents(tmp_path):
+    t = Trainer(CFG, tmp_path, console=None, tensorboard=False)
+    t.run(updates=2)
+    ck = load_checkpoint(tmp_path)
+    for key in ("policy", "ppo", "curriculum", "rng", "env_state", "config", "update", "global_step",
+                "episodes", "environment"):
+        assert key in ck
+    assert ck["update"] == 2 and ck["ppo"]["learning_rate"] == t.ppo.learning_rate
+    assert set(ck["rng"]) >= {"torch", "numpy"}
+    assert TrainConfig.from_dict(ck["config"]) == CFG
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]  # nothing half-written left
+
+
+def test_new_run_refuses_existing_folder_and_resume_refuses_changed_settings(tmp_path):
+    t = Trainer(CFG, tmp_path, console=None, tensorboard=False)
+    t.run(updates=2)
+    with pytest.raises(InputError, match="already holds a run"):
+        Trainer(CFG, tmp_path, console=None, tensorboard=False)
+    import dataclasses
+    with pytest.raises(InputError, match="cannot change gamma"):
+        Trainer(dataclasses.replace(CFG, gamma=0.5), tmp_path, resume=True, console=None, tensorboard=False)
+    longer = Trainer(dataclasses.replace(CFG, max_updates=30), tmp_path, resume=True, console=None,
+                     tensorboard=False)
+    assert longer.config.max_updates == 30
+    with pytest.raises(InputError, match="does not exist"):
+        Trainer(CFG, tmp_path / "empty", resume=True, console=None, tensorboard=False)
+
+
+def test_not_a_checkpoint_is_an_input_error(tmp_path):
+    bad = tmp_path / "checkpoint.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(InputError, match="not a readable checkpoint"):
+        load_checkpoint(bad)

@@ -1,0 +1,123 @@
+"""Training on the real quadruped environment (a few tiny updates), export with its contract, and the
+plain-MuJoCo contract runner reproducing the environment's observations."""
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from laminate.cli import main
+from learn.config import TrainConfig
+from learn.export import ExportedPolicy, export_checkpoint
+from learn.runner import ContractPolicyRunner, load_contract, walk
+from learn.train import Trainer
+from simulate.designs import DesignSet
+from simulate.env import EnvConfig, LocomotionEnv
+from simulate.latency import LatencyConfig
+from simulate.model import export_xml
+from simulate.randomisation import RandomisationRanges, SensorNoise
+
+TINY = TrainConfig(task="locomotion", num_envs=4, num_steps=8, max_updates=2, hidden_sizes=(32, 32),
+                   num_delegates=2, checkpoint_every=1, torch_threads=1, seed=0)
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    run = tmp_path_factory.mktemp("loco")
+    trainer = Trainer(TINY, run, console=None)
+    trainer.run()
+    trainer.close()
+    return run, trainer
+
+
+def test_short_real_training_logs_every_reward_term(trained):
+    run, trainer = trained
+    assert trainer.update == 2 and trainer.global_step == 2 * 4 * 8
+    last = json.loads((run / "metrics.jsonl").read_text().splitlines()[-1])
+    for term in ("velocity_tracking", "roll_pitch", "hip_off_centre", "knee_range", "self_collisions",
+                 "action_rate", "joint_torque", "joint_power"):
+        assert f"reward/{term}" in last
+    assert np.isfinite(last["train/value_loss"]) and last["train/learning_rate"] > 0
+    assert {f"curriculum/area_delegate_{k}" for k in range(trainer.curriculum.num_delegates)} <= set(last)
+    assert len(trainer.curriculum.labels) == len(trainer.env.design_set)
+
+
+def test_export_contract_names_mjcf_sources(trained, tmp_path):
+    run, _ = trained
+    result = export_checkpoint(run, tmp_path)
+    assert result["onnx_max_abs_diff"] <= 1e-5
+    c = load_contract(tmp_path)
+    assert c["observation"]["size"] == 37 and c["policy"]["output"]["shape"] == ["batch", 8]
+    assert c["control_rate_hz"] == 100.0 and c["physics"]["substeps"] == 5
+    assert c["sources"]["joint_pos"]["sensors"][1] == "fl_knee_pos"
+    assert c["action"]["actuators"] == ["fl_hip", "fl_knee", "fr_hip", "fr_knee", "rl_hip", "rl_knee",
+                                        "rr_hip", "rr_knee"]
+    assert len(c["design"]["min"]) == 5 and c["action"]["scale"] == 0.5
+
+
+class _FixedCommand:
+    def sample(self, design_ids, rng):
+        n = len(design_ids)
+        return np.tile([[0.2, 0.1]], (n, 1)), np.tile([[1, 0]], (n, 1))
+
+
+def test_contract_runner_reproduces_env_observations(tmp_path):
+    """A program with only the MJCF, the ONNX file and contract.json builds the env's observation."""
+    designs = DesignSet.example(3)
+    cfg = EnvConfig(num_envs=1, randomisation=RandomisationRanges.none(), noise=SensorNoise.none(),
+                    latency=LatencyConfig.none(), terrain_kind="plane", terrain_roughness_m=0.0,
+                    terrain_max_tilt_rad=0.0, threads=1)
+    env = LocomotionEnv(designs, cfg, seed=0)
+    env.design_sampler = lambda n, rng: np.full(n, 1)
+    trainer = Trainer(TrainConfig(num_envs=1, num_steps=5, hidden_sizes=(32, 32), num_delegates=2,
+                                  torch_threads=1), tmp_path / "run", env=env, console=None, tensorboard=False)
+    env.command_sampler = _FixedCommand()
+    with torch.no_grad():  # a policy whose actions are far from zero, so the action path is exercised
+        trainer.policy.actor[-1].weight.mul_(40.0)
+    trainer.save()
+    export_checkpoint(tmp_path / "run", tmp_path / "policy")
+    policy = ExportedPolicy(tmp_path / "policy")
+
+    model = mujoco.MjModel.from_xml_string(export_xml(designs.legs[1], cfg.robot_config()))
+    runner = ContractPolicyRunner(model, tmp_path / "policy", designs.vectors[1])
+    data = mujoco.MjData(model)
+    runner.reset(data)
+    obs, _ = env.reset(seed=0)
+    assert np.abs(runner.observation(data, (0.2, 0.1))[0] - obs[0]).max() < 1e-6
+    obs_diff, act_diff, moved = [], [], 0.0
+    for _ in range(50):
+        a_env = policy.act(obs)
+        a_run = runner.step(data, (0.2, 0.1))
+        obs, *_ = env.step(a_env)
+        act_diff.append(float(np.abs(a_run - a_env[0]).max()))
+        obs_diff.append(float(np.abs(runner.observation(data, (0.2, 0.1))[0] - obs[0]).max()))
+        moved = max(moved, float(np.abs(a_env).max()))
+    assert moved > 0.3
+    # Same physics up to the solver's warm start (mujoco.rollout vs mj_step): differences of a few
+    # 0.01 while the legs snap to their first targets, ~1e-3 once settled. A wrong offset, scale, sign
+    # or order in the contract would leave errors of 0.1 or more.
+    assert max(obs_diff) < 0.1 and max(act_diff) < 0.05, (max(obs_diff), max(act_diff))
+    assert max(obs_diff[-20:]) < 0.01 and max(act_diff[-20:]) < 0.005, (obs_diff[-20:], act_diff[-20:])
+
+
+def test_play_writes_a_video(trained, tmp_path, capsys):
+    run, _ = trained
+    video = tmp_path / "walk.mp4"
+    assert main(["play", str(run), "0.04", "0.04", "0.5", "0.1", "1.0", "--vx", "0.2", "--duration", "0.3",
+                 "--video", str(video)]) == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert result["steps"] == 30 and video.stat().st_size > 1000
+    import imageio.v2 as imageio
+    assert imageio.get_reader(str(video)).count_frames() == 15
+
+
+def test_walk_reports_velocity_and_tilt(trained, tmp_path):
+    run, _ = trained
+    export_checkpoint(run, tmp_path)
+    designs = DesignSet.example(3)
+    from learn.play import robot_model
+    model = robot_model(designs.legs[0])
+    result = walk(model, tmp_path, designs.vectors[0], (0.2, 0.0), duration_s=0.2)
+    assert result["steps"] == 20 and np.isfinite(result["mean_vx_mps"]) and result["max_tilt_rad"] >= 0

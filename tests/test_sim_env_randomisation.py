@@ -1,0 +1,85 @@
+"""Domain randomisation ranges: validation of impossible ranges, per-episode sampling inside the ranges."""
+
+import math
+
+import numpy as np
+import pytest
+
+from laminate.errors import InputError
+from simulate.designs import DesignSet
+from simulate.randomisation import RandomisationRanges, SensorNoise, TerrainRanges, sample
+
+
+def test_defaults_are_platform_values():
+    r = RandomisationRanges()
+    assert r.servo_kp_scale == (0.9, 1.1) and r.servo_torque_limit_scale == (0.9, 1.1)
+    assert r.floor_friction == (0.4, 1.0)
+    assert r.start_yaw_rad == (-math.pi, math.pi)
+    t = TerrainRanges()
+    assert t.max_tilt_rad == pytest.approx(0.0873) and t.roughness_m == pytest.approx(0.01)
+    n = SensorNoise()
+    assert (n.joint_pos_rad, n.joint_vel_rad_s, n.gravity_g, n.angular_velocity_rad_s) == (0.05, 1.0, 0.05, 0.2)
+
+
+def test_samples_inside_ranges_and_reproducible():
+    r, t = RandomisationRanges(), TerrainRanges()
+    a = sample(r, t, 5000, np.random.default_rng(7))
+    b = sample(r, t, 5000, np.random.default_rng(7))
+    np.testing.assert_array_equal(a.kp_scale, b.kp_scale)
+    assert a.kp_scale.shape == (5000, 8) and a.floor_friction.shape == (5000,)
+    for name in ("kp_scale", "damping_scale", "armature_scale", "friction_scale", "torque_limit_scale"):
+        v = getattr(a, name)
+        assert v.min() >= 0.9 and v.max() <= 1.1 and v.std() > 0.05
+    assert a.floor_friction.min() >= 0.4 and a.floor_friction.max() <= 1.0
+    assert np.abs(a.floor_roll_rad).max() <= t.max_tilt_rad and np.abs(a.floor_pitch_rad).max() <= t.max_tilt_rad
+    assert np.abs(a.floor_roll_rad).max() > 0.08
+    noise = SensorNoise().sample(5000, np.random.default_rng(0))
+    assert np.abs(noise["joint_vel"]).max() <= 1.0 and np.abs(noise["joint_vel"]).max() > 0.99
+    assert np.abs(noise["gravity"]).max() <= 0.05
+
+
+@pytest.mark.parametrize("kw, msg", [
+    ({"floor_friction": (1.0, 0.4)}, "randomisation.floor_friction: min 1.0 > max 0.4"),
+    ({"floor_friction": (0.0, 0.4)}, "randomisation.floor_friction: values must be > 0"),
+    ({"servo_kp_scale": (-0.1, 1.1)}, "randomisation.servo_kp_scale"),
+    ({"servo_damping_scale": (1.2, 1.1)}, "min 1.2 > max 1.1"),
+    ({"start_yaw_rad": (0, float("nan"))}, "finite"),
+    ({"servo_armature_scale": "a,b"}, "expected \\(min, max\\)"),
+])
+def test_impossible_ranges_raise(kw, msg):
+    with pytest.raises(InputError, match=msg):
+        RandomisationRanges(**kw)
+
+
+def test_bad_terrain_and_noise():
+    with pytest.raises(InputError, match="terrain.max_tilt_rad"):
+        TerrainRanges(max_tilt_rad=-0.1)
+    with pytest.raises(InputError, match="terrain.roughness_m"):
+        TerrainRanges(roughness_m=1.0)
+    with pytest.raises(InputError, match="noise.joint_vel_rad_s"):
+        SensorNoise(joint_vel_rad_s=-1)
+
+
+def test_range_from_text_and_fixed_value():
+    assert RandomisationRanges(floor_friction="0.5,0.8").floor_friction == (0.5, 0.8)
+    assert RandomisationRanges(floor_friction=0.7).floor_friction == (0.7, 0.7)
+
+
+def test_bad_design_sets():
+    with pytest.raises(InputError, match="at least one leg"):
+        DesignSet(())
+    with pytest.raises(InputError, match="expected a laminate Leg"):
+        DesignSet(("not a leg",))
+    bad_coupler = ((0.08, 0.04, 0.6, 0.1, 1.6),
+                   (0.050737, 0.02172204, 0.030471, 0.040511, 0.037811, -1.028437, 0.026214, 0.006705))
+    good = ((0.04, 0.02, 0.3, 0.1, 1.6),
+            (0.051726, 0.020364, 0.020542, 0.048514, 0.031021, -0.677591, 0.030726, 0.006706))
+    with pytest.raises(InputError, match="design 1 .* violates"):
+        DesignSet.from_pairs([good, bad_coupler])
+    no_close = ((0.08, 0.04, 0.6, 0.1, 1.6), (0.02, 0.02, 0.02, 0.1, 0.037811, -1.028437, 0.026214, 0.006705))
+    with pytest.raises(InputError, match="does not close"):
+        DesignSet.from_pairs([no_close])
+    with pytest.raises(InputError, match="input_range"):
+        DesignSet.from_pairs([((0.04, 0.02, 4.0, 0.1, 1.6), bad_coupler[1])])
+    with pytest.raises(InputError, match="min <= max"):
+        DesignSet.example(2, norm_min=[1] * 5, norm_max=[0] * 5)
