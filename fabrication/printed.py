@@ -10,7 +10,6 @@ see laminate/mass.py), so screw holes line up with the cut files by construction
 
 from __future__ import annotations
 
-import io
 import math
 from dataclasses import dataclass
 

@@ -21,7 +21,7 @@ from shapely.geometry.base import BaseGeometry
 
 from laminate.errors import InputError
 from laminate.layers import Laminate, apply_affine, pieces, polygonal
-from laminate.parts import CORE, RIGID, LegParts
+from laminate.parts import LegParts
 
 from .config import FabConfig
 from .nest import Nest, nest_parts

@@ -18,7 +18,7 @@ for the largest fold φ over the stroke.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
