@@ -31,6 +31,12 @@ def ensure_writable_file(path: str | Path, field: str = "--out") -> Path:
     return path
 
 
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write(path: str | Path, data: bytes | str) -> Path:
     """Write via a temporary file in the same folder and rename: readers never see half a file."""
     path = Path(path)
@@ -41,6 +47,7 @@ def atomic_write(path: str | Path, data: bytes | str) -> Path:
             fh.write(payload)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the usual mode
         os.replace(tmp, path)
     except BaseException:
         try:

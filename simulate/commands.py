@@ -103,6 +103,21 @@ def leg_from_args(args):
     return res.leg
 
 
+def _readable(path) -> None:
+    """Give a finished output the usual permissions (atomic writes start as 0600 temp files)."""
+    import os
+
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(path, 0o666 & ~mask)
+
+
+def no_backend_message(errors: dict) -> str:
+    detail = "; ".join(f"{k}: {v}" for k, v in errors.items())
+    return (f"no offscreen OpenGL backend works here ({detail}). Install libegl1 (EGL) or libosmesa6 "
+            f"(OSMesa), or set MUJOCO_GL to one that works")
+
+
 def _config(args):
     from .model import RobotConfig
     from .terrain import TerrainConfig
@@ -128,6 +143,7 @@ def _export(args) -> int:
     xml = export_xml(leg, _config(args))
     model = mujoco.MjModel.from_xml_string(xml)  # what a plain MuJoCo user will load
     atomic_write(out, xml)
+    _readable(out)
     print(f"wrote {out}: nq {model.nq}, nv {model.nv}, nu {model.nu}, nsensordata {model.nsensordata}, "
           f"mass {total_mass_kg(model):.4f} kg")
     return 0
@@ -157,16 +173,22 @@ def _video(args) -> int:
         if not getattr(args, name) > 0:
             raise InputError(f"--{name}: must be > 0, got {getattr(args, name)}")
     leg = leg_from_args(args)
-    from .model import build_spec
-    from .viewer import RenderUnavailable, legs_to_json, render_video_isolated
-
-    build_spec(leg, _config(args))  # bad legs or config fail here, before any rendering
     gait = _gait(args)
+    from .viewer import RenderUnavailable, legs_to_json, probe_backend, render_video_isolated
+
+    # Probe OpenGL before importing mujoco here: a bad MUJOCO_GL makes that import fail.
+    backend, errors = probe_backend()
     try:
+        if backend is None:
+            raise RenderUnavailable(no_backend_message(errors))
+        from .model import build_spec
+
+        build_spec(leg, _config(args))  # bad legs or config fail here, before any rendering
         path, backend = render_video_isolated(legs_to_json([leg] * 4), out, args.seconds, args.fps,
-                                              args.width, args.height, gait, args.terrain)
+                                              args.width, args.height, gait, args.terrain, backend=backend)
     except RenderUnavailable as e:
         print(f"legs sim video: {e}", file=sys.stderr)
         return 1
+    _readable(path)
     print(f"wrote {path} ({args.seconds:g} s at {args.fps} fps, {args.width}x{args.height}, {backend})")
     return 0

@@ -17,20 +17,28 @@ joint turns about femur-local -y, so a positive angle is counter-clockwise in th
   hip  q > 0  swings the foot toward leg-frame +x: forward for rear legs, backward for front.
 The model's reference pose (qpos0) is keyframe 0 of the leg model (knee input 0, extended).
 
-Bodies of one leg (prefix fl_, fr_, rl_, rr_):
-  femur       hip joint "<leg>_hip" (actuated). Femur plate, knee servo, ground link a-d and
-              the parallel spring's base a-h.
-  input       knee joint "<leg>_knee" (actuated), range [0, input_range]. Input link a-f and
-              the series-spring link a-j.
-  crank       hinge "<leg>_series" on the knee axis, stiffness = leg.series_spring_stiffness.
-  coupler     hinge "<leg>_coupler" at b; links b-c and b-e, foot geom "<leg>_foot" at e.
-  rocker      hinge "<leg>_rocker" at d; closed to the coupler at c by connect equality
-              "<leg>_four_bar".
+Bodies of one leg (prefix fl_, fr_, rl_, rr_); part masses and inertias come from
+laminate.mass.leg_mass_properties (the real cut outlines; `mass_source(model)` says so) or,
+where that cannot lay a leg out, a box approximation:
+  femur       hip joint "<leg>_hip" (actuated, unlimited). Femur plate and knee servo
+              (both outboard of the laminate: the servo sits flush on the plate), ground
+              link a-d and the parallel spring's base a-h.
+  input       knee joint "<leg>_knee" (actuated), range [0, input_range]. Input link a-f.
+  crank       hinge "<leg>_series" on the knee axis, stiffness = leg.series_spring_stiffness
+              (springref 0); link a-b and the series spring's tail a-j (screwed to the crank).
+  coupler     hinge "<leg>_coupler" at b; links b-c and b-e, foot sphere "<leg>_foot" whose
+              lowest point is e (site "<leg>_foot_site" is e itself).
+  rocker      hinge "<leg>_rocker" at d, with end stops where the four-bar's transmission
+              angle falls to RobotConfig.stop_transmission_deg (the series spring lets the
+              crank pass the knee's range; the stops keep it off the dead points); closed to
+              the coupler at c by connect equality "<leg>_four_bar".
   ps_coupler  hinge "<leg>_ps_coupler" at f (on the input link); link f-g.
   ps_link     hinge "<leg>_parallel" at h, stiffness = leg.parallel_spring_stiffness
               (PRBM, unloaded at zero input); closed to ps_coupler at g by connect
               equality "<leg>_parallel_loop". Without a parallel spring: h = a, g on a rigid
-              triangle a-f-g, stiffness 0, 1 mg links, no collision geoms.
+              triangle a-f-g, stiffness 0, 1 mg links, geoms that never collide.
+Every design has the same bodies, joints, geoms (also in the collision BVH), equalities and
+sensors, so all integer sizes agree (`RobotLayout.check_compatible`).
 
 Where each randomisable term lives (i = index from simulate.layout.RobotLayout):
   servo spring constant kp  actuator_gainprm[act, 0] = kp AND actuator_biasprm[act, 1] = -kp
@@ -50,7 +58,7 @@ Net servo torque (rewards, power) = actuator force sensor - dof_damping * joint 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Sequence
 
 import mujoco
@@ -160,6 +168,11 @@ class RobotConfig:
                              f"({2 * self.timestep_s:g}), got {self.solref_timeconst_s:g}")
 
     def replace(self, **changes) -> "RobotConfig":
+        """A copy with some fields changed; unknown names are refused (InputError)."""
+        known = {f.name for f in fields(self)}
+        unknown = sorted(set(changes) - known)
+        if unknown:
+            raise InputError(f"config: unknown field(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
         return replace(self, **changes)
 
 

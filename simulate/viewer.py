@@ -91,6 +91,10 @@ def view(model, gait: Gait = Gait(), seconds: float | None = None) -> None:
 
     lay, data = _home(model)
     knee = lay.knee_range_rad[:, 1]
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        # GLFW would print an error and exit the process; say what to do instead.
+        raise RenderUnavailable("no display (DISPLAY is not set), so the interactive viewer cannot open; "
+                                "use `legs sim video --out FILE.mp4` instead")
     try:
         handle = mujoco.viewer.launch_passive(model, data)
     except Exception as e:  # no display, no GLFW
@@ -154,6 +158,9 @@ def render_video(model, path: str | Path, seconds: float = 4.0, fps: int = 30, w
         with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=7, macro_block_size=8) as writer:
             for frame in render_frames(model, seconds, fps, width, height, gait):
                 writer.append_data(frame)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -186,14 +193,16 @@ def probe_backend(candidates=OFFSCREEN_BACKENDS, timeout_s: float = 60.0) -> tup
     return None, errors
 
 
-def render_video_isolated(legs_json: dict, path: str | Path, seconds: float, fps: int, width: int,
-                          height: int, gait: Gait, terrain_kind: str = "hfield") -> tuple[Path, str]:
+def render_video_isolated(legs_json: list, path: str | Path, seconds: float, fps: int, width: int,
+                          height: int, gait: Gait, terrain_kind: str = "hfield",
+                          backend: str | None = None) -> tuple[Path, str]:
     """Render in a child process with a working offscreen backend; returns (path, backend)."""
-    backend, errors = probe_backend()
     if backend is None:
-        detail = "; ".join(f"{k}: {v}" for k, v in errors.items())
-        raise RenderUnavailable(f"no offscreen OpenGL backend works here ({detail}). Install libegl1 "
-                                f"(EGL) or libosmesa6 (OSMesa), or set MUJOCO_GL to one that works")
+        backend, errors = probe_backend()
+        if backend is None:
+            detail = "; ".join(f"{k}: {v}" for k, v in errors.items())
+            raise RenderUnavailable(f"no offscreen OpenGL backend works here ({detail}). Install libegl1 "
+                                    f"(EGL) or libosmesa6 (OSMesa), or set MUJOCO_GL to one that works")
     job = {"legs": legs_json, "out": str(path), "seconds": seconds, "fps": fps, "width": width,
            "height": height, "terrain": terrain_kind,
            "gait": {"frequency_hz": gait.frequency_hz, "hip_amplitude_rad": gait.hip_amplitude_rad,

@@ -236,3 +236,6 @@ def test_bad_input_is_refused_before_mujoco():
         TerrainConfig(kind="lava")
     with pytest.raises(InputError, match="config"):
         build_spec(good, "fast")
+    with pytest.raises(InputError, match="unknown field.*timestep"):
+        RobotConfig().replace(timestep=0.001)
+    assert RobotConfig().replace(timestep_s=0.001).timestep_s == 0.001

@@ -1,7 +1,7 @@
 """Physics cost of the floor representations: plane, coarse heightfields and the published 500x500.
 
-Steps a batch of robots (one design, random servo targets every 5 steps, started standing) with
-mujoco.rollout on one thread and prints one JSON object on its last line: physics steps/s per
+Steps a batch of robots (one design, random servo targets every 5 steps, started standing, the
+floor at maximum tilt) with mujoco.rollout on one thread, best of 3 runs, and prints one JSON object on its last line: physics steps/s per
 floor and each one's cost relative to the plane.
 
     python tests/benchmarks/bench_terrain.py [--envs 16] [--steps 1000]
@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -21,7 +22,7 @@ from laminate.design import Design, Shape
 from laminate.leg import evaluate
 from simulate.layout import RobotLayout
 from simulate.model import RobotConfig, compile_robot
-from simulate.terrain import TerrainConfig
+from simulate.terrain import MAX_TILT_RAD, TerrainConfig
 
 LEG = ((0.04, 0.04, 0.5, 0.1, 1.0), (0.06039, 0.02004, 0.03461, 0.04566, 0.03782, -0.88251, 0.02719, 0.01083))
 
@@ -33,9 +34,9 @@ FLOORS = {
 }
 
 
-def run(terrain: TerrainConfig, envs: int, steps: int, seed: int = 0) -> dict:
+def run(terrain: TerrainConfig, envs: int, steps: int, seed: int = 0, repeats: int = 3) -> dict:
     leg = evaluate(Design(*LEG[0]), Shape(*LEG[1]))
-    cfg = RobotConfig(terrain=terrain)
+    cfg = RobotConfig(terrain=replace(terrain, roll_rad=MAX_TILT_RAD, pitch_rad=MAX_TILT_RAD))
     t0 = time.perf_counter()
     model = compile_robot(leg, cfg)
     compile_s = time.perf_counter() - t0
@@ -52,9 +53,11 @@ def run(terrain: TerrainConfig, envs: int, steps: int, seed: int = 0) -> dict:
     datas = [mujoco.MjData(model)]
     models = [model] * envs
     rollout.rollout(models, datas, np.tile(state0, (envs, 1)), ctrl[:, :10])  # warm up
-    t0 = time.perf_counter()
-    state, _ = rollout.rollout(models, datas, np.tile(state0, (envs, 1)), ctrl)
-    dt = time.perf_counter() - t0
+    dt = float("inf")
+    for _ in range(repeats):  # best of: other processes share the cores
+        t0 = time.perf_counter()
+        state, _ = rollout.rollout(models, datas, np.tile(state0, (envs, 1)), ctrl)
+        dt = min(dt, time.perf_counter() - t0)
     return {"steps_per_s": envs * steps / dt, "compile_s": compile_s, "finite": bool(np.isfinite(state).all()),
             "model_bytes": int(model.nbuffer)}
 
