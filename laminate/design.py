@@ -16,6 +16,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from .errors import InputError
+from .errors import finite_number as _number
 
 DESIGN_FIELDS = ("travel_offset", "travel_length", "input_range", "parallel_stiffness", "series_stiffness")
 SHAPE_FIELDS = ("l_ab", "l_bc", "l_cd", "l_ad", "l_be", "crank_offset", "l_ps", "l_ss")
@@ -32,16 +33,6 @@ SHAPE_BOUNDS = (
     (0.005, 0.1),
     (0.005, 0.1),
 )
-
-
-def _number(name: str, value) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: expected a number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise InputError(f"{name}: expected a finite number, got {value!r}")
-    return x
 
 
 @dataclass(frozen=True)

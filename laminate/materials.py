@@ -6,7 +6,7 @@ The leg model reads its thicknesses from a `LegConstants`, which is built from a
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 from .errors import InputError
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from laminate.errors import InputError
+from laminate.errors import finite_number as _number
 
 NUM_JOINTS = 8
 
@@ -37,20 +38,6 @@ def _range(name: str, value, lower: float | None = None, upper: float | None = N
     if upper is not None and hi > upper:
         raise InputError(f"{name}: values must be <= {upper}, got max {hi}")
     return (lo, hi)
-
-
-def _number(name: str, value, lower: float | None = None, upper: float | None = None) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: expected a number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise InputError(f"{name}: must be finite, got {x}")
-    if lower is not None and x < lower:
-        raise InputError(f"{name}: must be >= {lower}, got {x}")
-    if upper is not None and x > upper:
-        raise InputError(f"{name}: must be <= {upper}, got {x}")
-    return x
 
 
 @dataclass(frozen=True)

@@ -7,12 +7,11 @@ the evaluation score episodes by; the env reports it separately.
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from laminate.errors import InputError
+from laminate.errors import InputError, finite_number
 
 TERM_CLIP = 3.0
 TRACKING_SHARPNESS = 25.0
@@ -34,14 +33,7 @@ class RewardWeights:
 
     def __post_init__(self):
         for f in fields(self):
-            v = getattr(self, f.name)
-            try:
-                v = float(v)
-            except (TypeError, ValueError):
-                raise InputError(f"rewards.{f.name}: expected a number, got {v!r}") from None
-            if not math.isfinite(v):
-                raise InputError(f"rewards.{f.name}: must be finite, got {v}")
-            object.__setattr__(self, f.name, v)
+            object.__setattr__(self, f.name, finite_number(f"rewards.{f.name}", getattr(self, f.name)))
         if self.term_clip <= 0:
             raise InputError(f"rewards.term_clip: must be > 0, got {self.term_clip}")
 

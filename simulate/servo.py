@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import astuple, dataclass, fields
 
-from laminate.errors import InputError
+from laminate.errors import InputError, finite_number
 
 SERVO_FIELDS = ("kp_nm_per_rad", "damping_nms_per_rad", "armature_kgm2", "frictionloss_nm", "max_torque_nm")
 
@@ -37,14 +37,7 @@ class ServoParams:
 
     def __post_init__(self):
         for f in fields(self):
-            v = getattr(self, f.name)
-            try:
-                v = float(v)
-            except (TypeError, ValueError):
-                raise InputError(f"servo {f.name}: expected a number, got {v!r}") from None
-            if not math.isfinite(v) or v < 0:
-                raise InputError(f"servo {f.name}: must be a finite number >= 0, got {v!r}")
-            object.__setattr__(self, f.name, v)
+            object.__setattr__(self, f.name, finite_number(f"servo {f.name}", getattr(self, f.name), 0.0))
         if self.kp_nm_per_rad <= 0:
             raise InputError(f"servo kp_nm_per_rad: must be > 0, got {self.kp_nm_per_rad}")
         if self.max_torque_nm <= 0:
