@@ -78,6 +78,8 @@ def play(args) -> int:
         raise InputError(f"--video: expected a .mp4 file name, got {video.name}")
     if video is not None and not os.environ.get("DISPLAY"):
         os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering (read when mujoco's GL is loaded)
+    if video is None:
+        _require_display()
     leg = leg_for(values)
     model = robot_model(leg)
     command = (args.vx, args.wz)
@@ -156,15 +158,19 @@ def _substeps(folder, model) -> int:
     return int(round(1.0 / (load_contract(folder)["control_rate_hz"] * model.opt.timestep)))
 
 
+def _require_display() -> None:
+    import sys
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise InputError("viewer: no display (DISPLAY is not set); write a video with --video FILE.mp4")
+
+
 def _view(model, folder, design, command, duration_s) -> dict:
     import mujoco
     import mujoco.viewer
 
     from .runner import walk
 
-    import sys
-    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise InputError("viewer: no display (DISPLAY is not set); write a video with --video FILE.mp4")
+    _require_display()
     data = mujoco.MjData(model)
     try:
         viewer = mujoco.viewer.launch_passive(model, data)

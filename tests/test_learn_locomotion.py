@@ -44,6 +44,23 @@ def test_short_real_training_logs_every_reward_term(trained):
     assert len(trainer.curriculum.labels) == len(trainer.env.design_set)
 
 
+def test_resume_on_the_quadruped_continues_learner_state(trained, tmp_path):
+    """LocomotionEnv cannot hand over its state yet: the learner state resumes exactly, episodes restart."""
+    import dataclasses
+    import shutil
+    run, _ = trained
+    shutil.copytree(run, tmp_path / "run")
+    with pytest.warns(UserWarning, match="episodes restart on resume"):
+        t = Trainer(dataclasses.replace(TINY, max_updates=3), tmp_path / "run", resume=True, console=None,
+                    tensorboard=False)
+    saved = torch.load(run / "checkpoint.pt", weights_only=False)
+    assert t.update == 2 and t.ppo.learning_rate == saved["ppo"]["learning_rate"]
+    assert all(torch.equal(v, saved["policy"][k]) for k, v in t.policy.state_dict().items())
+    t.run()
+    t.close()
+    assert t.update == 3
+
+
 def test_export_contract_names_mjcf_sources(trained, tmp_path):
     run, _ = trained
     result = export_checkpoint(run, tmp_path)
@@ -111,6 +128,16 @@ def test_play_writes_a_video(trained, tmp_path, capsys):
     assert result["steps"] == 30 and video.stat().st_size > 1000
     import imageio.v2 as imageio
     assert imageio.get_reader(str(video)).count_frames() == 15
+
+
+def test_play_without_display_explains(trained, monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    run, _ = trained
+    assert main(["play", str(run), "0.04", "0.04", "0.5", "0.1", "1.0", "--vx", "0.2"]) == 2
+    assert "--video" in capsys.readouterr().err
+    assert main(["play", str(run), "0.04", "x", "0.5", "0.1", "1.0", "--video", "a.mp4"]) == 2
+    assert "travel_length: expected a number" in capsys.readouterr().err
 
 
 def test_walk_reports_velocity_and_tilt(trained, tmp_path):
