@@ -1,12 +1,11 @@
 """Nesting, support tabs, removability and the release cut, checked on the cut files themselves."""
 
 import dataclasses
-import json
 
 import numpy as np
 import pytest
 import shapely
-from shapely.geometry import Polygon, box
+from shapely.geometry import Polygon
 
 from fab_helpers import kept_from_dxf, known_layout, known_outputs, known_parts
 from fabrication.config import FabConfig

@@ -4,12 +4,12 @@ import math
 
 import numpy as np
 import pytest
-from shapely.geometry import Point, box
+from shapely.geometry import box
 
 from fab_helpers import known_leg, known_parts, vector_leg
 from laminate.mass import (FEMUR_PLATE_Z_M, LAMINATE_MID_PLANE_Z_M, MassProperties, Slab, area_moments, combine,
                            leg_mass_properties)
-from laminate.parts import fab_layers, layer_offsets
+from laminate.parts import fab_layers
 from laminate.materials import paper_stack
 
 CORE_KEYS = {"femur", "a-f", "a-j", "a-b", "b-c", "c-d", "a-d", "b-e"}

@@ -1,7 +1,6 @@
 """PRBM check: stiffness, root stress, safety factor and pseudo-rigid angle of the flexible links."""
 
 import json
-import math
 
 import pytest
 
