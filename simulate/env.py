@@ -246,7 +246,7 @@ class LocomotionEnv(VectorEnv):
         half = float(np.min(half)) if np.all(half > 0) else math.inf  # a plane of size 0 is infinite
         self._terrain_limit_m = half - config.terrain_margin_m  # leaving |x|, |y| <= this truncates
         self.base_models = models
-        self._base_state = np.stack([self._home_state(m) for m in models])  # (M, nstate)
+        self._base_state = np.stack([self.layout.home_state(m) for m in models])  # (M, nstate)
         act, dof = lay.actuator_ids, lay.joint_qvel
         self._nominal = {  # (M, 8) identified servo values of each design's model
             "kp": np.stack([m.actuator_gainprm[act, 0] for m in models]),
@@ -303,13 +303,6 @@ class LocomotionEnv(VectorEnv):
         self._ready = False
 
     # -- set-up helpers ---------------------------------------------------------------------------
-    def _home_state(self, m: mujoco.MjModel) -> np.ndarray:
-        d = mujoco.MjData(m)
-        mujoco.mj_resetDataKeyframe(m, d, self.layout.home_key)
-        s = np.empty(self.layout.nstate)
-        mujoco.mj_getState(m, d, s, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-        return s
-
     def describe(self) -> dict:
         """The observation/action contract, for exporting policies and for the robot runtime."""
         return {

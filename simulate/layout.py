@@ -142,6 +142,14 @@ class RobotLayout:
             hip_knee=np.tile([0, 1], 4),
         )
 
+    def home_state(self, model: mujoco.MjModel) -> np.ndarray:
+        """The full physics state (mjSTATE_FULLPHYSICS) of `model` at its standing keyframe."""
+        data = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, data, self.home_key)
+        state = np.empty(self.nstate)
+        mujoco.mj_getState(model, data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        return state
+
     def self_collisions(self, sensordata: np.ndarray) -> np.ndarray:
         """Self-collision count per row of sensordata (..., nsensordata) -> (...)."""
         s = np.asarray(sensordata)

@@ -175,14 +175,7 @@ def test_random_actions_on_twenty_designs_stay_stable():
     models = [compile_robot(leg, config) for leg in legs]
     lay = RobotLayout.from_model(models[0])
     lay.check_compatible(models)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    states = []
-    for m in models:
-        d = mujoco.MjData(m)
-        mujoco.mj_resetDataKeyframe(m, d, lay.home_key)
-        s = np.empty(lay.nstate)
-        mujoco.mj_getState(m, d, s, spec)
-        states.append(s)
+    states = [lay.home_state(m) for m in models]
     steps, n = 2500, len(models)  # 5 s at 500 Hz, a new random action every 10 ms
     rng = np.random.default_rng(0)
     offsets = np.stack([m.key_ctrl[lay.home_key] for m in models])
@@ -196,7 +189,7 @@ def test_random_actions_on_twenty_designs_stay_stable():
         d = mujoco.MjData(m)
         r = 0.0
         for k in range(0, steps, 2):
-            mujoco.mj_setState(m, d, state[i, k], spec)
+            mujoco.mj_setState(m, d, state[i, k], mujoco.mjtState.mjSTATE_FULLPHYSICS)
             mujoco.mj_kinematics(m, d)
             r = max(r, float(connect_residuals_m(m, d).max()))
         worst.append(r)

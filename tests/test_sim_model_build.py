@@ -58,14 +58,7 @@ def test_every_design_has_the_same_topology(models):
     assert lay.signature() == RobotLayout.from_model(ms[1]).signature()
     assert ms[0].nq == 35 and ms[0].nv == 34 and ms[0].nu == 8 and ms[0].neq == 8
     # ...and different designs step as one batch.
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    states = []
-    for m in ms:
-        d = mujoco.MjData(m)
-        mujoco.mj_resetDataKeyframe(m, d, lay.home_key)
-        s = np.empty(lay.nstate)
-        mujoco.mj_getState(m, d, s, spec)
-        states.append(s)
+    states = [lay.home_state(m) for m in ms]
     ctrl = np.stack([np.tile(m.key_ctrl[0], (200, 1)) for m in ms])
     state, sens = rollout.rollout(ms, [mujoco.MjData(ms[0])], np.array(states), ctrl)
     assert np.isfinite(state).all() and sens.shape == (3, 200, lay.nsensordata)

@@ -46,14 +46,7 @@ def main() -> None:
     compile_cached_s = (time.perf_counter() - t0) / len(legs)
     lay = RobotLayout.from_model(models[0])
     batch = [models[i % len(models)] for i in range(args.envs)]
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    states = []
-    for m in batch:
-        d = mujoco.MjData(m)
-        mujoco.mj_resetDataKeyframe(m, d, lay.home_key)
-        s = np.empty(lay.nstate)
-        mujoco.mj_getState(m, d, s, spec)
-        states.append(s)
+    states = [lay.home_state(m) for m in batch]
     rng = np.random.default_rng(0)
     home = np.stack([m.key_ctrl[lay.home_key] for m in batch])
     ctrl = home[:, None] + 0.5 * np.repeat(rng.uniform(-1, 1, (args.envs, args.steps // 5 + 1, 8)), 5, axis=1)[:, :args.steps]
