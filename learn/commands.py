@@ -61,11 +61,12 @@ def resolve_config(preset: str, overrides, out: str | Path, resume: bool):
         saved = TrainConfig.from_dict(load_checkpoint(path)["config"], "checkpoint config")
         return apply_overrides(saved, overrides)
     config = apply_overrides(load_preset(preset), overrides)
-    if config.designs:  # a resumed run may start in another folder
+    named = config.designs == "space" or config.designs.startswith("space:")
+    if config.designs and not named:  # a path, made absolute: a resumed run may start elsewhere
         import dataclasses
         path = Path(config.designs).expanduser().resolve()
         if not path.is_file():
-            raise InputError(f"--set designs: {config.designs} is not a file")
+            raise InputError(f"--set designs: {config.designs} is not a file (or use 'space' or 'space:N')")
         config = dataclasses.replace(config, designs=str(path))
     return config
 

@@ -26,7 +26,7 @@ class TrainConfig:
 
     # task and environment
     task: str = "locomotion"  # "locomotion" (simulate.env.LocomotionEnv) or "toy" (learn.toy point mass)
-    designs: str = ""  # CSV of designs to train on; "" = the environment's default design set
+    designs: str = "space"  # a designs CSV, "space" (the shipped 409 legs), "space:N" (N spread), "" (example legs)
     num_envs: int = 1024
     env: tuple = ()  # EnvConfig overrides as ((name, value), ...); set with --set env.NAME=VALUE
     # PPO (Table 4)

@@ -5,9 +5,9 @@ rollout storage and the curriculum (which becomes the environment's command samp
 "collect num_steps steps from every environment, compute GAE, run the PPO epochs, log, checkpoint".
 Everything a resumed run needs is in the checkpoint (learn.checkpoint): networks, optimiser,
 learning rate, curriculum, RNG states, counters, config, and the environment's state when the
-environment offers `get_state()`/`set_state()` (the toy does). Then `--resume` continues exactly
-as if the run had not stopped; an environment without them (simulate.env.LocomotionEnv so far)
-starts fresh episodes on resume, seeded from the run's seed and update count.
+environment offers `get_state()`/`set_state()` (the toy and LocomotionEnv do). Then `--resume`
+continues exactly as if the run had not stopped; an environment without them (or a checkpoint
+written before LocomotionEnv had them) starts fresh episodes, seeded from the seed and update count.
 """
 
 from __future__ import annotations
@@ -73,16 +73,9 @@ def make_env(config: TrainConfig, seed: int):
         from simulate.designs import DesignSet
     except ImportError as e:
         raise InputError(f"task locomotion: the simulation environment is not available ({e})") from None
-    design_set = DesignSet.from_csv(config.designs) if config.designs else default_design_set()
+    design_set = DesignSet.from_spec(config.designs)
     env_config = EnvConfig(num_envs=config.num_envs).with_overrides(config.env_overrides)
     return LocomotionEnv(design_set, env_config, seed)
-
-
-def default_design_set():
-    """The design set trained on when the config names none (see simulate.designs)."""
-    from simulate.designs import DesignSet
-    finder = getattr(DesignSet, "default", None)
-    return finder() if finder is not None else DesignSet.example()
 
 
 def design_points(design_set) -> np.ndarray:

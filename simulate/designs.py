@@ -14,7 +14,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from laminate.design import DESIGN_FIELDS, Design, LegRecord, Shape, read_csv
+from laminate.design import DESIGN_FIELDS, Design, LegRecord, Shape, paper_design_space, read_csv
 from laminate.errors import InputError
 from laminate.leg import Leg, evaluate
 
@@ -128,3 +128,55 @@ class DesignSet:
         if count is not None and not 1 <= count <= len(EXAMPLE_LEGS):
             raise InputError(f"design set: example count must be 1..{len(EXAMPLE_LEGS)}, got {count}")
         return cls.from_pairs(pairs, **kw)
+
+    @classmethod
+    def space(cls, count: int | None = None) -> "DesignSet":
+        """The shipped design space (`paper_design_space()`, 409 legs), or `count` legs spread over it.
+
+        The spread is greedy farthest-point sampling in the normalised design space, starting from
+        the leg nearest the centre: deterministic, and it covers the corners first. The
+        normalisation bounds are always the whole space's, so a policy trained on a spread reads
+        every leg of the space on the scale it was trained on.
+        """
+        records = paper_design_space()
+        vectors = np.array([r.design.as_array() for r in records])
+        lo, hi = vectors.min(axis=0), vectors.max(axis=0)
+        bounds = {"norm_min": tuple(lo.tolist()), "norm_max": tuple(hi.tolist())}
+        if count is None:
+            return cls.from_records(records, **bounds)
+        if not 1 <= count <= len(records):
+            raise InputError(f"design set: space count must be 1..{len(records)}, got {count}")
+        return cls.from_records([records[i] for i in spread_indices(vectors, count)], **bounds)
+
+    @classmethod
+    def from_spec(cls, spec: str) -> "DesignSet":
+        """A design set by name: "" (the example legs), "space" (the whole shipped space), "space:N"
+        (N legs spread over it) or the path of a designs CSV (`legs span`, `legs solve --csv`)."""
+        text = str(spec).strip()
+        if text == "":
+            return cls.example()
+        if text == "space":
+            return cls.space()
+        if text.startswith("space:"):
+            count = text[len("space:"):]
+            if not count.isdigit():
+                raise InputError(f"designs: expected space:N with N a whole number, got {spec!r}")
+            return cls.space(int(count))
+        if not Path(text).expanduser().is_file():
+            raise InputError(f"designs: expected a designs CSV file, 'space' or 'space:N', got {spec!r}")
+        return cls.from_csv(Path(text).expanduser())
+
+
+def spread_indices(vectors: np.ndarray, count: int) -> list[int]:
+    """Indices of `count` rows of `vectors` (M, k) spread by greedy farthest-point sampling on the
+    rows scaled to [0, 1] per column; the first is the row nearest the centre."""
+    v = np.asarray(vectors, dtype=float)
+    span = np.ptp(v, axis=0)
+    u = (v - v.min(axis=0)) / np.where(span > 0, span, 1.0)
+    chosen = [int(np.argmin(np.linalg.norm(u - 0.5, axis=1)))]
+    nearest = np.linalg.norm(u - u[chosen[0]], axis=1)
+    for _ in range(count - 1):
+        nxt = int(np.argmax(nearest))
+        chosen.append(nxt)
+        np.minimum(nearest, np.linalg.norm(u - u[nxt], axis=1), out=nearest)
+    return chosen

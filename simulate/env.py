@@ -40,9 +40,14 @@ from .latency import LatencyBuffer, LatencyConfig
 from .observation import HIP_INDEX, JOINT_NAMES, KNEE_INDEX, ObservationSpec, q_offset, rotate_into_body
 from .randomisation import RandomisationRanges, SensorNoise, TerrainRanges, sample as sample_randomisation
 from .rewards import RewardWeights
+from .terrain import tilted_gravity
 
 ACTION_SCALE_RAD = 0.5
 _UP = np.array([0.0, 0.0, 1.0])
+# per-env arrays that carry an env from one step to the next (get_state / set_state)
+_STATE_ARRAYS = ("_state", "_warmstart", "_hip_hist", "_hip_sum", "_hip_count", "design_ids", "commands", "cells",
+                 "step_count", "_episode_limit", "_q_offset", "_input_range", "_design_vec", "_gdir", "_damping",
+                 "_last_action", "_expected_time")
 SENSOR_FRAME = (("joint_pos", 8), ("joint_vel", 8), ("gravity", 3), ("angular_velocity", 3))
 EPISODE_FIELDS = ("env_ids", "design_ids", "cells", "commands", "mean_tracking_reward", "length", "terminated",
                   "mean_power_w", "mean_body_velocity", "reward_terms")
@@ -300,6 +305,10 @@ class LocomotionEnv(VectorEnv):
         self._acc = {"tracking": np.zeros(n), "power": np.zeros(n), "velocity": np.zeros((n, 3)),
                      "terms": np.zeros((n, len(R.TERM_NAMES)))}
         self._expected_time = np.zeros(n)
+        self._params = {  # this episode's randomised model values per env (kept to rebuild models exactly)
+            "kp": np.zeros((n, 8)), "damping": np.zeros((n, 8)), "armature": np.zeros((n, 8)),
+            "frictionloss": np.zeros((n, 8)), "max_torque": np.zeros((n, 8)), "floor_friction": np.zeros(n),
+            "gravity": np.zeros((n, 3)), "roughness_m": np.zeros(n), "terrain_seed": np.zeros(n, dtype=np.int64)}
         self._ready = False
 
     # -- set-up helpers ---------------------------------------------------------------------------
@@ -449,6 +458,80 @@ class LocomotionEnv(VectorEnv):
             self._pool = None
         self.closed = True
 
+    def _build_models(self, ids: np.ndarray) -> None:
+        """Each env's randomised model copy, from its design's model and its episode parameters."""
+        lay, par = self.layout, self._params
+        act, dof, floor, hf = lay.actuator_ids, lay.joint_qvel, lay.floor_geom, lay.floor_hfield
+        for i in ids:  # one object per env: a copy of the design's model with this episode's values
+            m = copy.deepcopy(self.base_models[self.design_ids[i]])
+            m.actuator_gainprm[act, 0] = par["kp"][i]
+            m.actuator_biasprm[act, 1] = -par["kp"][i]
+            m.dof_damping[dof] = par["damping"][i]
+            m.dof_armature[dof] = par["armature"][i]
+            m.dof_frictionloss[dof] = par["frictionloss"][i]
+            m.actuator_forcerange[act, 0] = -par["max_torque"][i]
+            m.actuator_forcerange[act, 1] = par["max_torque"][i]
+            m.geom_friction[floor, 0] = par["floor_friction"][i]
+            m.opt.gravity[:] = par["gravity"][i]
+            if hf >= 0:
+                m.hfield_size[hf, 2] = max(par["roughness_m"][i], 1e-9)
+                heights = np.random.default_rng(int(par["terrain_seed"][i])).random(self._hfield_cells,
+                                                                                     dtype=np.float32)
+                heights[0] = 1.0  # MuJoCo scales by the maximum: pin it so the bump height is exact
+                adr = m.hfield_adr[hf]
+                m.hfield_data[adr:adr + self._hfield_cells] = heights
+            self.models[i] = m
+
+    # -- checkpointing ----------------------------------------------------------------------------------
+    def get_state(self) -> dict:
+        """Everything needed to continue exactly where this env is (episodes, randomisation, buffers, RNG);
+        plain numpy arrays and numbers, so it pickles into a training checkpoint."""
+        if not self._ready:
+            raise InputError("get_state() before reset(): there is no state yet")
+        arrays = {name: getattr(self, name).copy() for name in _STATE_ARRAYS}
+        return {
+            "num_envs": self.num_envs, "designs": len(self.design_set), "arrays": arrays,
+            "params": {k: v.copy() for k, v in self._params.items()},
+            "accumulators": {k: v.copy() for k, v in self._acc.items()},
+            "latency": {"buffer": self._latency.buffer.copy(), "base_latency_s": self._latency.base_latency_s.copy(),
+                        "head": int(self._latency.head)},
+            "hip_head": int(self._hip_head), "seed": self._seed, "rng": self._rng.bit_generator.state,
+        }
+
+    def set_state(self, state: dict) -> None:
+        """Continue from `get_state()` of an env with the same design set, config and number of envs."""
+        try:
+            n, m = int(state["num_envs"]), int(state["designs"])
+            groups = {"arrays": state["arrays"], "params": state["params"], "accumulators": state["accumulators"]}
+            latency = state["latency"]
+        except (KeyError, TypeError, ValueError) as err:
+            raise InputError(f"env state: not a LocomotionEnv state ({err!s})") from None
+        if (n, m) != (self.num_envs, len(self.design_set)):
+            raise InputError(f"env state: saved for {n} envs over {m} designs, this env has {self.num_envs} "
+                             f"over {len(self.design_set)}")
+        targets = {"arrays": {k: getattr(self, k) for k in _STATE_ARRAYS}, "params": self._params,
+                   "accumulators": self._acc}
+        targets["latency"] = {"buffer": self._latency.buffer, "base_latency_s": self._latency.base_latency_s}
+        groups["latency"] = {k: latency.get(k) for k in targets["latency"]}
+        for group, mine in targets.items():
+            for key, have in mine.items():
+                got = np.asarray(groups[group].get(key) if isinstance(groups[group], dict) else None)
+                if got.shape != have.shape:
+                    raise InputError(f"env state {group}.{key}: expected shape {have.shape}, got {got.shape}")
+        ids = np.asarray(groups["arrays"]["design_ids"])
+        if ids.min() < 0 or ids.max() >= m:
+            raise InputError(f"env state arrays.design_ids: expected indices in [0, {m})")
+        for group, mine in targets.items():
+            for key, have in mine.items():
+                have[...] = groups[group][key]
+        self._latency.head = int(latency["head"]) % self._latency.frames
+        self._hip_head = int(state["hip_head"]) % self.config.hip_window_steps
+        self._seed = state["seed"]
+        self._rng = np.random.default_rng()
+        self._rng.bit_generator.state = state["rng"]
+        self._build_models(np.arange(self.num_envs))
+        self._ready = True
+
     # -- internals --------------------------------------------------------------------------------
     def _observe(self, sensed: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
         """Observation rows from sensor frames (n, 22) (noise added here) for env rows (all by default)."""
@@ -487,33 +570,18 @@ class LocomotionEnv(VectorEnv):
             raise InputError(f"design_sampler: expected {k} design indices in [0, {len(self.design_set)})")
         rnd = sample_randomisation(cfg.randomisation, cfg.terrain, k, rng)
         nom = {key: v[designs] for key, v in self._nominal.items()}
-        kp = nom["kp"] * rnd.kp_scale
-        damping = nom["damping"] * rnd.damping_scale
-        armature = nom["armature"] * rnd.armature_scale
-        friction = nom["frictionloss"] * rnd.friction_scale
-        torque = nom["max_torque"] * rnd.torque_limit_scale
-        from .terrain import tilted_gravity
-        gravity = tilted_gravity(rnd.floor_roll_rad, rnd.floor_pitch_rad, self._gravity_norm)
-        act, dof, floor = lay.actuator_ids, lay.joint_qvel, lay.floor_geom
-        hf = lay.floor_hfield
-        for j, (i, d) in enumerate(zip(ids, designs)):
-            m = copy.deepcopy(self.base_models[d])
-            m.actuator_gainprm[act, 0] = kp[j]
-            m.actuator_biasprm[act, 1] = -kp[j]
-            m.dof_damping[dof] = damping[j]
-            m.dof_armature[dof] = armature[j]
-            m.dof_frictionloss[dof] = friction[j]
-            m.actuator_forcerange[act, 0] = -torque[j]
-            m.actuator_forcerange[act, 1] = torque[j]
-            m.geom_friction[floor, 0] = rnd.floor_friction[j]
-            m.opt.gravity[:] = gravity[j]
-            if hf >= 0:
-                m.hfield_size[hf, 2] = max(rnd.roughness_m[j], 1e-9)
-                heights = rng.random(self._hfield_cells, dtype=np.float32)
-                heights[0] = 1.0
-                adr = m.hfield_adr[hf]
-                m.hfield_data[adr:adr + self._hfield_cells] = heights
-            self.models[i] = m
+        par = self._params
+        par["kp"][ids] = nom["kp"] * rnd.kp_scale
+        par["damping"][ids] = damping = nom["damping"] * rnd.damping_scale
+        par["armature"][ids] = nom["armature"] * rnd.armature_scale
+        par["frictionloss"][ids] = nom["frictionloss"] * rnd.friction_scale
+        par["max_torque"][ids] = nom["max_torque"] * rnd.torque_limit_scale
+        par["floor_friction"][ids] = rnd.floor_friction
+        par["gravity"][ids] = gravity = tilted_gravity(rnd.floor_roll_rad, rnd.floor_pitch_rad, self._gravity_norm)
+        par["roughness_m"][ids] = rnd.roughness_m
+        par["terrain_seed"][ids] = rng.integers(0, 2 ** 63 - 1, k, dtype=np.int64)
+        self.design_ids[ids] = designs
+        self._build_models(ids)
         # start state: home pose, random yaw about the floor normal, at rest
         state = self._base_state[designs].copy()
         yaw = rnd.start_yaw_rad
@@ -525,7 +593,6 @@ class LocomotionEnv(VectorEnv):
         self._state[ids] = state
         self._warmstart[ids] = 0.0
         self._expected_time[ids] = state[:, 0]
-        self.design_ids[ids] = designs
         vec = self.design_set.vectors[designs]
         self._design_vec[ids] = vec
         self._input_range[ids] = vec[:, 2]

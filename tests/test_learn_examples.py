@@ -24,7 +24,7 @@ def test_run_exported_policy_example(tmp_path):
     from learn.config import TrainConfig
     from learn.train import Trainer
 
-    cfg = TrainConfig(task="locomotion", num_envs=2, num_steps=5, max_updates=1, hidden_sizes=(16, 16),
+    cfg = TrainConfig(task="locomotion", designs="", num_envs=2, num_steps=5, max_updates=1, hidden_sizes=(16, 16),
                       num_delegates=2, torch_threads=1)
     Trainer(cfg, tmp_path / "run", console=None, tensorboard=False).run()
     shape = ["0.06039", "0.02004", "0.03461", "0.04566", "0.03782", "-0.88251", "0.02719", "0.01083"]

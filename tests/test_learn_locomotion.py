@@ -19,7 +19,7 @@ from simulate.latency import LatencyConfig
 from simulate.model import export_xml
 from simulate.randomisation import RandomisationRanges, SensorNoise
 
-TINY = TrainConfig(task="locomotion", num_envs=4, num_steps=8, max_updates=2, hidden_sizes=(32, 32),
+TINY = TrainConfig(task="locomotion", designs="", num_envs=4, num_steps=8, max_updates=2, hidden_sizes=(32, 32),
                    num_delegates=2, checkpoint_every=1, torch_threads=1, seed=0)
 
 
@@ -44,21 +44,31 @@ def test_short_real_training_logs_every_reward_term(trained):
     assert len(trainer.curriculum.labels) == len(trainer.env.design_set)
 
 
-def test_resume_on_the_quadruped_continues_learner_state(trained, tmp_path):
-    """LocomotionEnv cannot hand over its state yet: the learner state resumes exactly, episodes restart."""
+def test_resume_on_the_quadruped_continues_exactly(trained, tmp_path):
+    """A run resumed from its update-2 checkpoint makes the same third update as a run never stopped:
+    learner, curriculum, RNGs and the environment's episodes all come back from the checkpoint."""
     import dataclasses
     import shutil
+    import warnings
     run, _ = trained
     shutil.copytree(run, tmp_path / "run")
-    with pytest.warns(UserWarning, match="episodes restart on resume"):
-        t = Trainer(dataclasses.replace(TINY, max_updates=3), tmp_path / "run", resume=True, console=None,
-                    tensorboard=False)
+    three = dataclasses.replace(TINY, max_updates=3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "episodes restart" fallback
+        t = Trainer(three, tmp_path / "run", resume=True, console=None, tensorboard=False)
     saved = torch.load(run / "checkpoint.pt", weights_only=False)
+    assert saved["env_state"] is not None
     assert t.update == 2 and t.ppo.learning_rate == saved["ppo"]["learning_rate"]
-    assert all(torch.equal(v, saved["policy"][k]) for k, v in t.policy.state_dict().items())
     t.run()
     t.close()
-    assert t.update == 3
+    straight = Trainer(three, tmp_path / "straight", console=None, tensorboard=False)
+    straight.run()
+    straight.close()
+    assert t.update == straight.update == 3
+    for k, v in straight.policy.state_dict().items():
+        assert torch.equal(v, t.policy.state_dict()[k]), k
+    np.testing.assert_array_equal(straight.env.commands, t.env.commands)
+    np.testing.assert_array_equal(straight.curriculum.state_dict()["ema"], t.curriculum.state_dict()["ema"])
 
 
 def test_export_contract_names_mjcf_sources(trained, tmp_path):

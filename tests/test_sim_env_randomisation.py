@@ -83,3 +83,27 @@ def test_bad_design_sets():
         DesignSet.from_pairs([((0.04, 0.02, 4.0, 0.1, 1.6), bad_coupler[1])])
     with pytest.raises(InputError, match="min <= max"):
         DesignSet.example(2, norm_min=[1] * 5, norm_max=[0] * 5)
+
+
+def test_design_sets_by_name_spread_over_the_shipped_space():
+    from simulate.designs import spread_indices
+    whole = DesignSet.space()
+    assert len(whole) == 409
+    six = DesignSet.from_spec("space:6")
+    assert len(six) == 6 and six.norm_min == whole.norm_min and six.norm_max == whole.norm_max
+    # farthest-point: the six are far apart, further than six legs picked at random
+    u = whole.normalise(whole.vectors)
+    picked = u[spread_indices(whole.vectors, 6)]
+    gap = min(np.linalg.norm(a - b) for i, a in enumerate(picked) for b in picked[i + 1:])
+    rng = np.random.default_rng(0)
+    random_gaps = []
+    for _ in range(20):
+        r = u[rng.choice(len(u), 6, replace=False)]
+        random_gaps.append(min(np.linalg.norm(a - b) for i, a in enumerate(r) for b in r[i + 1:]))
+    assert gap > max(random_gaps)
+    assert spread_indices(whole.vectors, 3) == spread_indices(whole.vectors, 6)[:3]  # nested
+    assert len(DesignSet.from_spec("")) == 5
+    for bad, msg in (("space:0", "space count must be 1..409"), ("space:x", "space:N with N a whole number"),
+                     ("nope.csv", "expected a designs CSV file, 'space' or 'space:N'")):
+        with pytest.raises(InputError, match=msg):
+            DesignSet.from_spec(bad)

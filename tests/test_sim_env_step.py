@@ -82,6 +82,46 @@ def test_deterministic_given_seed(design_set, models):
         np.testing.assert_array_equal(x, y)
 
 
+def test_get_state_set_state_continues_exactly(design_set, models):
+    """A second env handed the first one's state goes on bit for bit, across episode resets
+    (stagger cuts episodes short, so resets happen inside the compared steps)."""
+    rng = np.random.default_rng(1)
+    actions = rng.uniform(-1, 1, (16, N, 8))
+    a = make(design_set, models, episode_s=0.08)
+    a.reset(seed=4, options={"stagger_episodes": True})
+    for k in range(5):
+        a.step(actions[k])
+    state = a.get_state()
+    b = make(design_set, models, episode_s=0.08, seed=77)
+    b.set_state(state)
+    resets = 0
+    for k in range(5, 16):
+        ra, rb = a.step(actions[k]), b.step(actions[k])
+        for x, y in zip(ra[:4], rb[:4]):
+            np.testing.assert_array_equal(x, y)
+        np.testing.assert_array_equal(ra[4]["final_obs"], rb[4]["final_obs"])
+        resets += len(ra[4]["episodes"]["env_ids"])
+    assert resets >= N  # the continuation crossed new episodes (new designs, randomisation, terrain)
+    for ma, mb in zip(a.models, b.models):
+        np.testing.assert_array_equal(ma.hfield_data, mb.hfield_data)
+        np.testing.assert_array_equal(ma.actuator_gainprm, mb.actuator_gainprm)
+    # the state is a snapshot: stepping on does not change it
+    before = state["arrays"]["_state"].copy()
+    a.step(actions[0])
+    np.testing.assert_array_equal(state["arrays"]["_state"], before)
+    # a state from another env size is refused by name
+    c = make(design_set, models, num_envs=N + 1)
+    with pytest.raises(InputError, match="env state: saved for 6 envs"):
+        c.set_state(state)
+    bad = dict(state, arrays=dict(state["arrays"], commands=np.zeros((N, 3))))
+    with pytest.raises(InputError, match=r"env state arrays.commands: expected shape \(6, 2\)"):
+        b.set_state(bad)
+    with pytest.raises(InputError, match="get_state\\(\\) before reset"):
+        c.get_state()
+    for env in (a, b, c):
+        env.close()
+
+
 def test_truncation_autoreset_same_step_and_final_obs(design_set, models):
     env = make(design_set, models, episode_s=0.05)  # 5 policy steps
     obs, _ = env.reset(seed=0)
