@@ -1,4 +1,5 @@
-"""`legs train`, `legs export`, `legs play` (registered by laminate.cli); heavy imports stay inside."""
+"""`legs train`, `legs curves`, `legs export`, `legs play`, `legs walk` (registered by laminate.cli); heavy
+imports stay inside."""
 
 from __future__ import annotations
 
@@ -47,6 +48,9 @@ def register(sub) -> None:
     p.add_argument("--video", metavar="FILE.mp4", default=None, help="write a video instead of opening the viewer")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_play)
+
+    from .walkcheck import register as register_walk
+    register_walk(sub)
 
 
 def resolve_config(preset: str, overrides, out: str | Path, resume: bool):

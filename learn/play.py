@@ -37,16 +37,19 @@ def policy_folder(source: str, workdir: Path) -> Path:
 
 
 def leg_for(values) -> object:
-    """The laminate Leg of five design values: a known example shape when it matches, else solved."""
-    from laminate.design import Design, Shape
+    """The laminate Leg of five design values: its shape from the shipped space or the example legs
+    when the design is there (as trained on), else solved."""
+    from laminate.design import Design, Shape, paper_design_space
     from laminate.leg import evaluate
     from laminate.optimise import solve
     from simulate.designs import EXAMPLE_LEGS
 
     design = Design(*values)
-    for d, s in EXAMPLE_LEGS:
+    known = [(r.design.as_array(), r.shape) for r in paper_design_space()]
+    known += [(np.asarray(d), Shape(*s)) for d, s in EXAMPLE_LEGS]
+    for d, shape in known:
         if np.allclose(d, design.as_array(), rtol=0, atol=1e-9):
-            return evaluate(design, Shape(*s))
+            return evaluate(design, shape)
     result = solve(design, seed=0)
     if not result.valid:
         raise InputError("design: the optimiser found no valid leg shape for these design values")

@@ -158,3 +158,30 @@ def test_walk_reports_velocity_and_tilt(trained, tmp_path):
     model = robot_model(designs.legs[0])
     result = walk(model, tmp_path, designs.vectors[0], (0.2, 0.0), duration_s=0.2)
     assert result["steps"] == 20 and np.isfinite(result["mean_vx_mps"]) and result["max_tilt_rad"] >= 0
+
+
+def test_legs_walk_checks_a_design_set(trained, tmp_path, capsys):
+    """`legs walk` runs the issue's check on each design; --require sets the exit status."""
+    from pathlib import Path
+
+    from learn.walkcheck import WalkCheck, check_walking, format_table
+    run, _ = trained
+    csv = Path(__file__).parent / "data" / "sim_designs.csv"
+    rc = main(["walk", str(run), "--designs", str(csv), "--duration", "0.2", "--json", "--require", "21"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 1 and out["designs"] == 20 and out["walking"] < 21  # 20 designs cannot make 21
+    first = out["results"][0]
+    assert first["design"] == [0.06, 0.02, 0.6, 0.0, 0.4] and len(first["mean_vx_mps"]) == 2
+    assert out["walking"] == sum(r["walks"] for r in out["results"])
+    # the criterion itself: a walk passes only when both directions are within the tolerance
+    export_checkpoint(run, tmp_path / "p")
+    legs = DesignSet.example(1).legs
+    strict = check_walking(tmp_path / "p", legs, WalkCheck(duration_s=0.2, tolerance_mps=1e-9))
+    loose = check_walking(tmp_path / "p", legs, WalkCheck(duration_s=0.2, tolerance_mps=10.0))
+    assert not strict[0]["walks"] and loose[0]["walks"] == (not any(loose[0]["tipped"]))
+    assert "0 of 1 designs walk" in format_table(strict, WalkCheck())
+    for bad, msg in ((["--speed", "0"], "speed_mps: must be a number > 0"),
+                     (["--require", "-1"], "--require: must be >= 0"),
+                     (["--designs", "space:0"], "space count must be 1..409")):
+        assert main(["walk", str(run), *bad]) == 2
+        assert msg in capsys.readouterr().err

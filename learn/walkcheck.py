@@ -1,0 +1,131 @@
+"""`legs walk`: does a policy walk? The issue's check over a set of designs, from an exported policy.
+
+For each design: drive its exported model (flat floor, no noise, no latency) from standing with
+v_x = +v and −v for `duration_s`; it walks when, for both commands, the mean body-frame forward
+velocity over the last second is within `tolerance_mps` of the command and the body never tips
+(learn.runner.walk). By default the designs are the ones the policy was trained on, as its
+contract lists them, with their shapes from the shipped design space.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from laminate.errors import InputError
+
+
+@dataclass(frozen=True)
+class WalkCheck:
+    """The criterion: commands ±speed_mps for duration_s; mean v_x within tolerance_mps; no tipping."""
+
+    speed_mps: float = 0.2
+    duration_s: float = 2.0
+    tolerance_mps: float = 0.1
+
+    def __post_init__(self):
+        for name, lo in (("speed_mps", 0.0), ("duration_s", 0.0), ("tolerance_mps", 0.0)):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > lo):
+                raise InputError(f"walk check {name}: must be a number > {lo:g}, got {v!r}")
+
+
+def training_legs(contract: dict):
+    """Legs of the designs a policy's contract was trained on, with their shapes from the shipped space."""
+    from laminate.design import paper_design_space
+    from laminate.leg import evaluate
+
+    vectors = np.asarray(contract.get("design", {}).get("set", []), dtype=float)
+    if vectors.ndim != 2 or vectors.shape[1] != 5 or len(vectors) == 0:
+        raise InputError("policy: its contract lists no training designs; pass --designs")
+    space = paper_design_space()
+    table = np.array([r.design.as_array() for r in space])
+    legs = []
+    for v in vectors:
+        hit = np.flatnonzero(np.abs(table - v).max(axis=1) < 1e-9)
+        if hit.size == 0:
+            raise InputError(f"policy: training design {v.tolist()} is not in the shipped space; "
+                             "pass --designs with a CSV that has its shape")
+        legs.append(evaluate(space[hit[0]].design, space[hit[0]].shape))
+    return legs
+
+
+def check_walking(folder, legs, check: WalkCheck = WalkCheck(), progress=None) -> list[dict]:
+    """One result per leg: its design vector, the two walks, and whether it walks."""
+    from .play import robot_model
+    from .runner import walk
+
+    results = []
+    t0 = time.perf_counter()
+    for i, leg in enumerate(legs):
+        model = robot_model(leg)
+        vector = leg.design.as_array()
+        walks = [walk(model, folder, vector, (vx, 0.0), duration_s=check.duration_s)
+                 for vx in (check.speed_mps, -check.speed_mps)]
+        ok = all(not w["tipped"] and abs(w["mean_vx_mps"] - w["command"][0]) <= check.tolerance_mps for w in walks)
+        results.append({"design": vector.tolist(), "walks": ok,
+                        "mean_vx_mps": [w["mean_vx_mps"] for w in walks],
+                        "max_tilt_rad": [w["max_tilt_rad"] for w in walks],
+                        "tipped": [w["tipped"] for w in walks]})
+        if progress is not None:
+            rate = (i + 1) / max(time.perf_counter() - t0, 1e-9)
+            progress(f"  {i + 1}/{len(legs)} designs, {rate:.2f}/s, ETA {(len(legs) - i - 1) / rate:.0f} s")
+    return results
+
+
+def format_table(results: list[dict], check: WalkCheck) -> str:
+    v = check.speed_mps
+    lines = [f"{'design (offset, length, range, k_p, k_s)':44s} {'v_x at +' + str(v):>11s} "
+             f"{'v_x at -' + str(v):>11s}  walks"]
+    for r in results:
+        d = ", ".join(f"{x:g}" for x in r["design"])
+        lines.append(f"{'(' + d + ')':44s} {r['mean_vx_mps'][0]:+11.3f} {r['mean_vx_mps'][1]:+11.3f}  "
+                     f"{'yes' if r['walks'] else 'no'}")
+    lines.append(f"{sum(r['walks'] for r in results)} of {len(results)} designs walk "
+                 f"(±{v:g} m/s for {check.duration_s:g} s, mean v_x of the last second within "
+                 f"{check.tolerance_mps:g} m/s, no tipping)")
+    return "\n".join(lines)
+
+
+def register(sub) -> None:
+    p = sub.add_parser("walk", help="check that a policy walks: ±v_x from standing on every design of a set")
+    p.add_argument("policy", metavar="CHECKPOINT_OR_DIR", help="checkpoint, run folder, exported folder or 'shipped'")
+    p.add_argument("--designs", default=None, metavar="SPEC",
+                   help="a designs CSV, 'space' or 'space:N' (default: the designs the policy was trained on)")
+    p.add_argument("--speed", type=float, default=0.2, help="commanded |v_x| (m/s, default 0.2)")
+    p.add_argument("--duration", type=float, default=2.0, help="seconds per walk (default 2)")
+    p.add_argument("--tolerance", type=float, default=0.1, help="allowed |mean v_x - command| (m/s, default 0.1)")
+    p.add_argument("--require", type=int, default=0, metavar="N", help="exit 1 unless at least N designs walk")
+    p.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
+    p.set_defaults(func=cmd_walk)
+
+
+def cmd_walk(args) -> int:
+    from .play import policy_folder
+    from .runner import load_contract
+
+    check = WalkCheck(args.speed, args.duration, args.tolerance)
+    if args.require < 0:
+        raise InputError(f"--require: must be >= 0, got {args.require}")
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = policy_folder(args.policy, Path(tmp))
+        if args.designs is None:
+            legs = training_legs(load_contract(folder))
+        else:
+            from simulate.designs import DesignSet
+            legs = DesignSet.from_spec(args.designs).legs
+        progress = None if args.json else (lambda line: print(line, file=sys.stderr, flush=True))
+        results = check_walking(folder, legs, check, progress=progress)
+    walking = sum(r["walks"] for r in results)
+    if args.json:
+        print(json.dumps({"walking": walking, "designs": len(results), "check": check.__dict__,
+                          "results": results}))
+    else:
+        print(format_table(results, check))
+    return 0 if walking >= args.require else 1
