@@ -122,6 +122,27 @@ def quadruped_sources() -> tuple[dict, dict]:
     return sources, action
 
 
+def sensor_latency(env: dict, config: dict) -> dict:
+    """How the sensed observation terms were delayed in training, and the delay a simulator should
+    apply when it runs the policy (the middle of the trained range; the robot's bus adds its own)."""
+    latency = env.get("latency")
+    if latency is None:  # checkpoints written before the environment described its latency
+        try:
+            from simulate.env import EnvConfig
+        except ImportError:
+            return {"sensor_latency_s": 0.0, "terms": [], "note": "unknown: the training latency was not recorded"}
+        cfg = EnvConfig().with_overrides((config or {}).get("env", {})).latency
+        latency = {"range_s": list(cfg.range_s), "jitter_s": cfg.jitter_s, "frame_dt_s": cfg.frame_dt_s,
+                   "terms": ["joint_pos", "joint_vel", "gravity", "angular_velocity"]}
+    lo, hi = latency["range_s"]
+    return {"trained_range_s": [float(lo), float(hi)], "jitter_s": float(latency["jitter_s"]),
+            "frame_dt_s": float(latency["frame_dt_s"]), "terms": list(latency["terms"]),
+            "sensor_latency_s": 0.5 * (float(lo) + float(hi)),
+            "note": "training delayed these terms by a latency drawn per episode from trained_range_s, "
+                    "linearly interpolated between frames; the robot feeds its newest readings (its bus "
+                    "delays them), a simulator should delay them by sensor_latency_s (learn.runner does)"}
+
+
 def build_contract(ck: dict) -> dict:
     """contract.json: the environment's description (observation, action, design, rate) plus the files."""
     env = dict(ck.get("environment") or {})
@@ -136,9 +157,9 @@ def build_contract(ck: dict) -> dict:
             "output": {"name": "action", "shape": ["batch", ck["act_dim"]], "dtype": "float32",
                        "range": [-1.0, 1.0]},
             "deterministic": "the actor's mean, clipped to [-1, 1]",
-            "latency": "latency-free: feed the newest sensor values; training randomised latency for robustness",
         },
         **env,
+        "latency": sensor_latency(env, ck["config"]),
         "training": {"update": ck["update"], "global_step": ck["global_step"], "episodes": ck["episodes"],
                      "elapsed_s": ck["elapsed_s"], "config": ck["config"]},
     }

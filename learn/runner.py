@@ -3,7 +3,9 @@
 This is what a third party (or the robot's runtime) does with `legs sim export` (an MJCF), the
 ONNX file and the contract: build the observation from the MJCF's named sensors as the contract
 says, run the network, and write the action to the named actuators, `substeps` physics steps per
-policy step. Only numpy, mujoco and onnxruntime are used. Flat floor, no noise, no latency.
+policy step. Only numpy, mujoco and onnxruntime are used. Flat floor and no noise; the sensed terms
+(joint angles and velocities, gravity, gyro) are delayed by the contract's `sensor_latency_s` (the
+middle of the latency range the policy was trained with), as the robot's servo bus delays them.
 """
 
 from __future__ import annotations
@@ -46,10 +48,11 @@ class ContractPolicyRunner:
     """Drive one robot (an MjModel of the contract's robot) with the exported ONNX policy.
 
     design: the leg's five design values (SI) in the contract's order; they give the design part of
-    the observation and the knees' q_offset (input_range / 2).
+    the observation and the knees' q_offset (input_range / 2). sensor_latency_s: delay of the sensed
+    terms (default: the contract's; 0 feeds the newest values).
     """
 
-    def __init__(self, model, folder: str | Path, design):
+    def __init__(self, model, folder: str | Path, design, sensor_latency_s: float | None = None):
         import mujoco
         import onnxruntime as ort
 
@@ -87,6 +90,15 @@ class ContractPolicyRunner:
         self._per_env = [t.get("per_env_offset") for t in terms]
         self.clip = float(c["observation"]["clip"])
         self.last_action = np.zeros(len(acts))
+        latency = c.get("latency", {})
+        self.sensor_latency_s = float(latency.get("sensor_latency_s", 0.0) if sensor_latency_s is None
+                                      else sensor_latency_s)
+        if not (np.isfinite(self.sensor_latency_s) and 0.0 <= self.sensor_latency_s <= 1.0):
+            raise InputError(f"sensor_latency_s: must be in [0, 1] s, got {self.sensor_latency_s}")
+        self._frame_dt = float(latency.get("frame_dt_s", 1.0 / c["control_rate_hz"]))
+        self._frames = np.zeros((int(np.ceil(self.sensor_latency_s / self._frame_dt - 1e-9)) + 2, 22))
+        self._head = 0
+        self.last_observation = None  # the (1, D) input of the latest step
 
     def reset(self, data, keyframe: str = "home") -> None:
         """Start standing in the model's home keyframe, at rest, with no previous action."""
@@ -95,17 +107,36 @@ class ContractPolicyRunner:
         m.mj_resetDataKeyframe(self.model, data, key) if key >= 0 else m.mj_resetData(self.model, data)
         m.mj_forward(self.model, data)
         self.last_action[:] = 0.0
+        self._frames[:] = self.sense(data)  # at rest: the delayed history is the start pose
+        self._head = 0
 
-    def observation(self, data, command) -> np.ndarray:
-        """The policy input (1, D) from the model's sensors, the command [v_x, w_z] and the last action."""
+    def sense(self, data) -> np.ndarray:
+        """This instant's sensed frame (22): joint angles, joint velocities, gravity in body frame, gyro."""
         s = data.sensordata
         g = np.asarray(self.model.opt.gravity, dtype=float)
+        return np.concatenate([s[self._joint_pos], s[self._joint_vel],
+                               quat_rotate_inverse(s[self._quat], g / np.linalg.norm(g)), s[self._gyro]])
+
+    def delayed(self, data) -> np.ndarray:
+        """Push this instant's frame, return the frame sensor_latency_s ago (linear between frames)."""
+        self._head = (self._head + 1) % len(self._frames)
+        self._frames[self._head] = self.sense(data)
+        d = self.sensor_latency_s / self._frame_dt
+        k = min(int(np.floor(d)), len(self._frames) - 2)
+        frac = d - k
+        newer, older = self._frames[(self._head - k) % len(self._frames)], self._frames[(self._head - k - 1) % len(self._frames)]
+        return (1.0 - frac) * newer + frac * older
+
+    def observation(self, data, command, sensed: np.ndarray | None = None) -> np.ndarray:
+        """The policy input (1, D) from a sensed frame (default: the model's sensors now), the command
+        [v_x, w_z] and the last action."""
+        f = self.sense(data) if sensed is None else np.asarray(sensed, dtype=float)
         parts = {
             "command": np.asarray(command, dtype=float),
-            "joint_pos": s[self._joint_pos],
-            "joint_vel": s[self._joint_vel],
-            "gravity": quat_rotate_inverse(s[self._quat], g / np.linalg.norm(g)),
-            "angular_velocity": s[self._gyro],
+            "joint_pos": f[0:8],
+            "joint_vel": f[8:16],
+            "gravity": f[16:19],
+            "angular_velocity": f[19:22],
             "last_action": self.last_action,
             "design": self.design,
         }
@@ -118,13 +149,15 @@ class ContractPolicyRunner:
         obs = np.clip((np.concatenate(raw) - self._offset) * self._scale, -self.clip, self.clip)
         return obs.astype(np.float32)[None, :]
 
-    def act(self, data, command) -> np.ndarray:
-        action = self.session.run(["action"], {"obs": self.observation(data, command)})[0][0]
-        return np.clip(action, -1.0, 1.0)
+    def act(self, data, command, sensed: np.ndarray | None = None) -> np.ndarray:
+        """The policy's action (8) for this observation; the input is kept as `last_observation`."""
+        self.last_observation = self.observation(data, command, sensed)
+        return np.clip(self.session.run(["action"], {"obs": self.last_observation})[0][0], -1.0, 1.0)
 
     def step(self, data, command) -> np.ndarray:
-        """One policy step: observe, act, set joint targets 0.5·a + q_offset, run `substeps` physics steps."""
-        action = self.act(data, command)
+        """One policy step: sense (delayed), act, set joint targets 0.5·a + q_offset, run `substeps`
+        physics steps."""
+        action = self.act(data, command, self.delayed(data))
         data.ctrl[self._actuators] = self.action_scale * action + self.q_offset
         self.last_action = action.astype(float)
         for _ in range(self.substeps):
@@ -132,17 +165,18 @@ class ContractPolicyRunner:
         return action
 
 
-def walk(model, folder: str | Path, design, command, duration_s: float = 2.0, on_step=None, data=None) -> dict:
+def walk(model, folder: str | Path, design, command, duration_s: float = 2.0, on_step=None, data=None,
+         sensor_latency_s: float | None = None) -> dict:
     """Drive the robot from standing with a fixed command; the issue's walking check.
 
     Returns the mean body-frame forward velocity and yaw rate over the last second (or the last half
     when shorter), the largest body tilt from upright, and whether it tipped (tilt above 60 degrees).
     `on_step(data, step)` is called after every policy step (viewers, video); `data` may be given
-    (e.g. the one a viewer shows).
+    (e.g. the one a viewer shows); `sensor_latency_s` overrides the contract's sensor delay.
     """
     import mujoco
 
-    runner = ContractPolicyRunner(model, folder, design)
+    runner = ContractPolicyRunner(model, folder, design, sensor_latency_s)
     data = mujoco.MjData(model) if data is None else data
     runner.reset(data)
     steps = int(round(duration_s * runner.contract["control_rate_hz"]))

@@ -3,8 +3,10 @@
 For each design: drive its exported model (flat floor, no noise, no latency) from standing with
 v_x = +v and −v for `duration_s`; it walks when, for both commands, the mean body-frame forward
 velocity over the last second is within `tolerance_mps` of the command and the body never tips
-(learn.runner.walk). By default the designs are the ones the policy was trained on, as its
-contract lists them, with their shapes from the shipped design space.
+(learn.runner.walk). The sensed observation terms are delayed by the contract's sensor latency
+(the middle of the range trained with, as the robot's bus delays them) unless `sensor_latency_s`
+says otherwise. By default the designs are the ones the policy was trained on, as its contract
+lists them, with their shapes from the shipped design space.
 """
 
 from __future__ import annotations
@@ -23,17 +25,22 @@ from laminate.errors import InputError
 
 @dataclass(frozen=True)
 class WalkCheck:
-    """The criterion: commands ±speed_mps for duration_s; mean v_x within tolerance_mps; no tipping."""
+    """The criterion: commands ±speed_mps for duration_s; mean v_x within tolerance_mps; no tipping.
+    sensor_latency_s: delay of the sensed terms (None: the policy contract's)."""
 
     speed_mps: float = 0.2
     duration_s: float = 2.0
     tolerance_mps: float = 0.1
+    sensor_latency_s: float | None = None
 
     def __post_init__(self):
         for name, lo in (("speed_mps", 0.0), ("duration_s", 0.0), ("tolerance_mps", 0.0)):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > lo):
                 raise InputError(f"walk check {name}: must be a number > {lo:g}, got {v!r}")
+        v = self.sensor_latency_s
+        if v is not None and not (isinstance(v, (int, float)) and np.isfinite(v) and 0.0 <= v <= 1.0):
+            raise InputError(f"walk check sensor_latency_s: must be a number in [0, 1] s, got {v!r}")
 
 
 def training_legs(contract: dict):
@@ -66,7 +73,8 @@ def check_walking(folder, legs, check: WalkCheck = WalkCheck(), progress=None) -
     for i, leg in enumerate(legs):
         model = robot_model(leg)
         vector = leg.design.as_array()
-        walks = [walk(model, folder, vector, (vx, 0.0), duration_s=check.duration_s)
+        walks = [walk(model, folder, vector, (vx, 0.0), duration_s=check.duration_s,
+                      sensor_latency_s=check.sensor_latency_s)
                  for vx in (check.speed_mps, -check.speed_mps)]
         ok = all(not w["tipped"] and abs(w["mean_vx_mps"] - w["command"][0]) <= check.tolerance_mps for w in walks)
         results.append({"design": vector.tolist(), "walks": ok,
@@ -87,9 +95,11 @@ def format_table(results: list[dict], check: WalkCheck) -> str:
         d = ", ".join(f"{x:g}" for x in r["design"])
         lines.append(f"{'(' + d + ')':44s} {r['mean_vx_mps'][0]:+11.3f} {r['mean_vx_mps'][1]:+11.3f}  "
                      f"{'yes' if r['walks'] else 'no'}")
+    latency = "the contract's sensor latency" if check.sensor_latency_s is None else \
+        f"sensor latency {check.sensor_latency_s:g} s"
     lines.append(f"{sum(r['walks'] for r in results)} of {len(results)} designs walk "
                  f"(±{v:g} m/s for {check.duration_s:g} s, mean v_x of the last second within "
-                 f"{check.tolerance_mps:g} m/s, no tipping)")
+                 f"{check.tolerance_mps:g} m/s, no tipping; {latency})")
     return "\n".join(lines)
 
 
@@ -101,6 +111,8 @@ def register(sub) -> None:
     p.add_argument("--speed", type=float, default=0.2, help="commanded |v_x| (m/s, default 0.2)")
     p.add_argument("--duration", type=float, default=2.0, help="seconds per walk (default 2)")
     p.add_argument("--tolerance", type=float, default=0.1, help="allowed |mean v_x - command| (m/s, default 0.1)")
+    p.add_argument("--latency", type=float, default=None, metavar="S",
+                   help="delay of the sensed terms in s (default: the contract's, the middle of the trained range)")
     p.add_argument("--require", type=int, default=0, metavar="N", help="exit 1 unless at least N designs walk")
     p.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
     p.set_defaults(func=cmd_walk)
@@ -110,7 +122,7 @@ def cmd_walk(args) -> int:
     from .play import policy_folder
     from .runner import load_contract
 
-    check = WalkCheck(args.speed, args.duration, args.tolerance)
+    check = WalkCheck(args.speed, args.duration, args.tolerance, args.latency)
     if args.require < 0:
         raise InputError(f"--require: must be >= 0, got {args.require}")
     with tempfile.TemporaryDirectory() as tmp:

@@ -324,6 +324,8 @@ class LocomotionEnv(VectorEnv):
                        "max": list(self.design_set.norm_max), "set": self.design_set.vectors.tolist()},
             "control_rate_hz": 1.0 / self.config.control_dt,
             "physics_dt_s": self.config.physics_dt,
+            "latency": {"range_s": list(self.config.latency.range_s), "jitter_s": self.config.latency.jitter_s,
+                        "frame_dt_s": self.config.latency.frame_dt_s, "terms": [n for n, _ in SENSOR_FRAME]},
         }
 
     # -- gymnasium API --------------------------------------------------------------------------

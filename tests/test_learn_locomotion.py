@@ -90,11 +90,14 @@ class _FixedCommand:
         return np.tile([[0.2, 0.1]], (n, 1)), np.tile([[1, 0]], (n, 1))
 
 
-def test_contract_runner_reproduces_env_observations(tmp_path):
-    """A program with only the MJCF, the ONNX file and contract.json builds the env's observation."""
+@pytest.mark.parametrize("latency_s", [0.0, 0.035])
+def test_contract_runner_reproduces_env_observations(tmp_path, latency_s):
+    """A program with only the MJCF, the ONNX file and contract.json builds the env's observation,
+    its sensed terms delayed as in training (0.035 s: between the 3rd and 4th newest frames)."""
     designs = DesignSet.example(3)
+    latency = LatencyConfig(range_s=(latency_s, latency_s), jitter_s=0.0)
     cfg = EnvConfig(num_envs=1, randomisation=RandomisationRanges.none(), noise=SensorNoise.none(),
-                    latency=LatencyConfig.none(), terrain_kind="plane", terrain_roughness_m=0.0,
+                    latency=latency, terrain_kind="plane", terrain_roughness_m=0.0,
                     terrain_max_tilt_rad=0.0, threads=1)
     env = LocomotionEnv(designs, cfg, seed=0)
     env.design_sampler = lambda n, rng: np.full(n, 1)
@@ -109,6 +112,7 @@ def test_contract_runner_reproduces_env_observations(tmp_path):
 
     model = mujoco.MjModel.from_xml_string(export_xml(designs.legs[1], cfg.robot_config()))
     runner = ContractPolicyRunner(model, tmp_path / "policy", designs.vectors[1])
+    assert runner.sensor_latency_s == pytest.approx(latency_s)
     data = mujoco.MjData(model)
     runner.reset(data)
     obs, _ = env.reset(seed=0)
@@ -117,9 +121,9 @@ def test_contract_runner_reproduces_env_observations(tmp_path):
     for _ in range(50):
         a_env = policy.act(obs)
         a_run = runner.step(data, (0.2, 0.1))
-        obs, *_ = env.step(a_env)
         act_diff.append(float(np.abs(a_run - a_env[0]).max()))
-        obs_diff.append(float(np.abs(runner.observation(data, (0.2, 0.1))[0] - obs[0]).max()))
+        obs_diff.append(float(np.abs(runner.last_observation[0] - obs[0]).max()))  # what each policy saw
+        obs, *_ = env.step(a_env)
         moved = max(moved, float(np.abs(a_env).max()))
     assert moved > 0.3
     # Same physics up to the solver's warm start (mujoco.rollout vs mj_step): differences of a few
