@@ -26,6 +26,8 @@ def register(sub) -> None:
     p = sub.add_parser("curves", help="plot a training run's curves (reward, tracking, curriculum, PPO) to a PNG")
     p.add_argument("run", metavar="RUN_DIR")
     p.add_argument("--out", required=True, metavar="FILE.png")
+    p.add_argument("--until", type=int, default=None, metavar="UPDATE",
+                   help="plot updates up to this one only (e.g. the update a policy was exported at)")
     p.set_defaults(func=cmd_curves)
 
     p = sub.add_parser("export", help="export a checkpoint's policy: ONNX, TorchScript and contract.json")
@@ -106,7 +108,7 @@ def cmd_train(args) -> int:
 def cmd_curves(args) -> int:
     from .curves import plot_curves
 
-    print(plot_curves(args.run, args.out))
+    print(plot_curves(args.run, args.out, until=args.until))
     return 0
 
 

@@ -48,13 +48,19 @@ def _smooth(y: np.ndarray, window: int) -> np.ndarray:
     return np.convolve(padded, kernel, mode="valid")
 
 
-def plot_curves(run_dir: str | Path, out_png: str | Path, title: str | None = None) -> Path:
-    """Write the six-panel training-curve figure of a run to out_png."""
+def plot_curves(run_dir: str | Path, out_png: str | Path, title: str | None = None,
+                until: int | None = None) -> Path:
+    """Write the six-panel training-curve figure of a run to out_png (updates up to `until` only,
+    e.g. the checkpoint a policy was exported from)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     rows = read_metrics(run_dir)
+    if until is not None:
+        rows = [r for r in rows if r["update"] <= until]
+        if not rows:
+            raise InputError(f"--until: the run logged no update <= {until}")
     out = ensure_writable_file(out_png, "--out")
     window = max(1, len(rows) // 100)
     fig, axes = plt.subplots(2, 3, figsize=(15, 7.5))

@@ -27,6 +27,9 @@ def test_train_resume_export(tmp_path, capsys):
             "perf/samples_per_s_update", "curriculum/area_delegate_0", "reward/tracking"} <= set(metrics[-1])
     assert main(["curves", str(run), "--out", str(tmp_path / "curves.png")]) == 0
     assert (tmp_path / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["curves", str(run), "--out", str(tmp_path / "c2.png"), "--until", "2"]) == 0
+    assert main(["curves", str(run), "--out", str(tmp_path / "c0.png"), "--until", "0"]) == 2
+    assert "--until: the run logged no update <= 0" in capsys.readouterr().err
     capsys.readouterr()
     exported = tmp_path / "exported"
     assert main(["export", str(run), "--out", str(exported)]) == 0
