@@ -14,25 +14,34 @@ from .storage import RolloutStorage
 
 @dataclass(frozen=True)
 class PPOSettings:
-    num_epochs: int = 5
-    num_minibatches: int = 5
-    clip_coef: float = 0.2
-    policy_coef: float = 1.0
-    value_coef: float = 0.5
-    clip_value_loss: bool = True
-    entropy_coef: float = 0.01
-    normalise_advantages: bool = True
-    max_grad_norm: float = 0.5
-    learning_rate: float = 1e-3
-    adaptive_lr: bool = True
-    desired_kl: float = 0.01
-    lr_factor: float = 1.5
-    lr_min: float = 1e-5
-    lr_max: float = 1e-2
+    """The PPO update's settings; their defaults live in learn.config.TrainConfig (Table 4)."""
+
+    num_epochs: int
+    num_minibatches: int
+    clip_coef: float
+    policy_coef: float
+    value_coef: float
+    clip_value_loss: bool
+    entropy_coef: float
+    normalise_advantages: bool
+    max_grad_norm: float
+    learning_rate: float
+    adaptive_lr: bool
+    desired_kl: float
+    lr_factor: float
+    lr_min: float
+    lr_max: float
 
     @classmethod
-    def from_config(cls, config) -> "PPOSettings":
-        return cls(**{k: getattr(config, k) for k in cls.__dataclass_fields__})
+    def from_config(cls, config=None, **overrides) -> "PPOSettings":
+        """From a TrainConfig (default: Table 4's), with keyword overrides."""
+        if config is None:
+            from .config import TrainConfig
+            config = TrainConfig()
+        unknown = sorted(set(overrides) - set(cls.__dataclass_fields__))
+        if unknown:
+            raise TypeError(f"PPOSettings: unknown settings {', '.join(unknown)}")
+        return cls(**{k: overrides.get(k, getattr(config, k)) for k in cls.__dataclass_fields__})
 
 
 def gaussian_kl(mu_old, std_old, mu_new, std_new) -> torch.Tensor:

@@ -61,7 +61,7 @@ def _filled_storage(policy, steps=8, envs=4, seed=0):
 def test_adaptive_learning_rate_follows_kl():
     torch.manual_seed(0)
     policy = ActorCritic(5, 2, (16,))
-    ppo = PPO(policy, PPOSettings(learning_rate=1e-3, desired_kl=0.01))
+    ppo = PPO(policy, PPOSettings.from_config(learning_rate=1e-3, desired_kl=0.01))
     ppo._adapt_lr(0.05)  # > 2·target: ÷1.5
     assert np.isclose(ppo.learning_rate, 1e-3 / 1.5)
     ppo._adapt_lr(0.001)  # < target/2: ×1.5
@@ -82,7 +82,7 @@ def test_update_changes_policy_and_respects_gradient_clip():
     policy = ActorCritic(5, 2, (16,))
     st = _filled_storage(policy)
     before = [p.detach().clone() for p in policy.parameters()]
-    ppo = PPO(policy, PPOSettings(num_epochs=1, num_minibatches=1, adaptive_lr=False, learning_rate=1.0,
+    ppo = PPO(policy, PPOSettings.from_config(num_epochs=1, num_minibatches=1, adaptive_lr=False, learning_rate=1.0,
                                   max_grad_norm=1e-3))
     # with SGD-like first Adam step the move per parameter is ~lr; here just check clipping was applied
     grads = []
