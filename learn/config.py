@@ -66,6 +66,7 @@ class TrainConfig:
     torch_threads: int = 0  # 0: one per core but one, at most 4 (1 on a 2-core machine)
     checkpoint_every: int = 50  # updates
     log_every: int = 1  # updates between console lines
+    walk_check_every: int = 0  # updates between walking checks of the policy on its designs (0 = none)
 
     def __post_init__(self):
         object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
@@ -78,6 +79,8 @@ class TrainConfig:
                      "checkpoint_every", "log_every"):
             if getattr(self, name) < 1:
                 raise InputError(f"{name}: must be >= 1, got {getattr(self, name)}")
+        if self.walk_check_every < 0:
+            raise InputError(f"walk_check_every: must be >= 0 (0 = no walking checks), got {self.walk_check_every}")
         if self.torch_threads < 0:
             raise InputError(f"torch_threads: must be >= 0, got {self.torch_threads}")
         if self.num_minibatches > self.num_envs * self.num_steps:

@@ -33,6 +33,15 @@ def read_metrics(run_dir: str | Path) -> list[dict]:
     return rows
 
 
+def read_walks(run_dir: str | Path, until: int | None = None) -> list[dict]:
+    """The run's walking checks (walks.jsonl, written with walk_check_every > 0); [] when none."""
+    path = Path(run_dir) / "walks.jsonl"
+    if not path.exists():
+        return []
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return [r for r in rows if until is None or r["update"] <= until]
+
+
 def _series(rows: list[dict], key: str):
     x = np.array([r["global_step"] for r in rows if key in r], dtype=float)
     y = np.array([r[key] for r in rows if key in r], dtype=float)
@@ -62,8 +71,20 @@ def plot_curves(run_dir: str | Path, out_png: str | Path, title: str | None = No
         if not rows:
             raise InputError(f"--until: the run logged no update <= {until}")
     out = ensure_writable_file(out_png, "--out")
+    walks = read_walks(run_dir, until)
     window = max(1, len(rows) // 100)
-    fig, axes = plt.subplots(2, 3, figsize=(15, 7.5))
+    fig, axes = plt.subplots(2, 4 if walks else 3, figsize=(20 if walks else 15, 7.5))
+    if walks:
+        ax = axes.ravel()[-1]
+        x = np.array([w["global_step"] for w in walks], dtype=float) / 1e6
+        ax.plot(x, [w["walking"] for w in walks], "o-", label="walk both ways")
+        ax.axhline(walks[-1]["designs"], color="0.6", lw=0.8, ls="--", label="designs trained on")
+        ax.set_title("designs walking (legs walk: ±0.2 m/s, 2 s)", fontsize=10)
+        ax.set_xlabel("environment samples (millions)")
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+        axes.ravel()[-2].axis("off")
     for ax, (label, keys) in zip(axes.ravel(), PANELS):
         if isinstance(keys, str):
             keys = sorted({k for r in rows for k in r if k.startswith(keys)}, key=lambda k: int(k.rsplit("_", 1)[1]))

@@ -37,7 +37,9 @@ from .storage import RolloutStorage
 METRICS_NAME = "metrics.jsonl"
 TENSORBOARD_DIR = "tensorboard"
 # Keys a resumed run may change: they do not alter what is learnt.
-RESUME_MUTABLE = ("max_updates", "checkpoint_every", "log_every", "device", "torch_threads")
+WALKS_NAME = "walks.jsonl"
+BEST_NAME = "best.pt"
+RESUME_MUTABLE = ("max_updates", "checkpoint_every", "log_every", "walk_check_every", "device", "torch_threads")
 
 
 # -- set-up helpers ----------------------------------------------------------------------------------
@@ -257,10 +259,49 @@ class Trainer:
                     self._print_progress(scalars, start_update, start_time, target)
                 if self.update % cfg.checkpoint_every == 0 or self.update == target:
                     self.save()
+                if cfg.walk_check_every and self.update % cfg.walk_check_every == 0 and cfg.task == "locomotion":
+                    self.walk_check()
         finally:
             if self.writer is not None:
                 self.writer.flush()
         return scalars
+
+    def walk_check(self) -> dict:
+        """The release walking check (learn.walkcheck) of the current policy on every training design.
+
+        Appends the result to RUN/walks.jsonl and TensorBoard (walk/designs_walking), and keeps the
+        checkpoint of the best check so far (most designs walking, the earliest on ties) as RUN/best.pt.
+        Touches no RNG the training uses: a run with checks trains exactly like one without.
+        """
+        import tempfile
+
+        from .export import export_checkpoint
+        from .walkcheck import WalkCheck, check_walking
+
+        state = self.state()
+        t0 = time.perf_counter()
+        # building the exported network draws initial weights: keep torch's RNG where training left it
+        with tempfile.TemporaryDirectory() as tmp, torch.random.fork_rng(devices=[]):
+            export_checkpoint(state, tmp)
+            results = check_walking(tmp, self.env.design_set.legs, WalkCheck())
+        walking = sum(r["walks"] for r in results)
+        record = {"update": self.update, "global_step": self.global_step, "walking": walking,
+                  "designs": len(results), "seconds": round(time.perf_counter() - t0, 2), "results": results}
+        path = self.out_dir / WALKS_NAME
+        previous = [json.loads(ln) for ln in path.read_text().splitlines() if ln.strip()] if path.exists() else []
+        best_before = max((r["walking"] for r in previous if r["update"] < self.update), default=-1)
+        with open(path, "a") as fh:
+            fh.write(json.dumps(record) + "\n")
+        if walking > best_before:
+            save_checkpoint(self.out_dir / BEST_NAME, state)
+        if self.writer is not None:
+            self.writer.add_scalar("walk/designs_walking", walking, self.global_step)
+        if self.console is not None:
+            stream = sys.stdout if self.console == "stdout" else self.console
+            print(f"walking check at update {self.update}: {walking} of {len(results)} designs walk"
+                  f"{' (best so far, kept as ' + BEST_NAME + ')' if walking > best_before else ''} "
+                  f"[{record['seconds']:.0f} s]", file=stream, flush=True)
+        return record
 
     def _log(self, scalars: dict) -> None:
         if self.writer is not None:
@@ -338,12 +379,14 @@ class Trainer:
             self.episode_return[:] = 0.0
 
     def _trim_metrics(self) -> None:
-        """Drop metric lines written after the checkpoint a resumed run starts from."""
-        path = self.out_dir / METRICS_NAME
-        if not path.exists():
-            return
-        kept = [ln for ln in path.read_text().splitlines() if ln.strip() and json.loads(ln)["update"] <= self.update]
-        atomic_write(path, "".join(ln + "\n" for ln in kept))
+        """Drop metric and walking-check lines written after the checkpoint a resumed run starts from."""
+        for name in (METRICS_NAME, WALKS_NAME):
+            path = self.out_dir / name
+            if not path.exists():
+                continue
+            kept = [ln for ln in path.read_text().splitlines()
+                    if ln.strip() and json.loads(ln)["update"] <= self.update]
+            atomic_write(path, "".join(ln + "\n" for ln in kept))
 
     def close(self) -> None:
         if self.writer is not None:

@@ -189,3 +189,24 @@ def test_legs_walk_checks_a_design_set(trained, tmp_path, capsys):
                      (["--designs", "space:0"], "space count must be 1..409")):
         assert main(["walk", str(run), *bad]) == 2
         assert msg in capsys.readouterr().err
+
+
+def test_walking_checks_during_training(trained, tmp_path):
+    """walk_check_every: the release check at those updates, in walks.jsonl, TensorBoard and the curves;
+    the best check's checkpoint kept as best.pt; training itself unchanged by the checks."""
+    import dataclasses
+
+    from learn.curves import plot_curves, read_walks
+    _, plain = trained
+    t = Trainer(dataclasses.replace(TINY, walk_check_every=1), tmp_path / "run", console=None)
+    t.run()
+    t.close()
+    walks = read_walks(tmp_path / "run")
+    assert [w["update"] for w in walks] == [1, 2]
+    assert all(w["designs"] == 5 and w["walking"] == sum(r["walks"] for r in w["results"]) for w in walks)
+    best = torch.load(tmp_path / "run" / "best.pt", weights_only=False)
+    assert best["update"] == max(walks, key=lambda w: (w["walking"], -w["update"]))["update"]
+    for k, v in plain.policy.state_dict().items():
+        assert torch.equal(v, t.policy.state_dict()[k]), k
+    png = plot_curves(tmp_path / "run", tmp_path / "c.png")
+    assert png.read_bytes()[:4] == b"\x89PNG" and read_walks(tmp_path / "run", until=1)[-1]["update"] == 1
