@@ -1,14 +1,15 @@
 """Run an exported policy in plain MuJoCo from only an MJCF file, policy.onnx and contract.json.
 
     python examples/run_exported_policy.py [OUT_DIR]
-        demo: the shipped policy (or, while none ships, a policy trained here for two tiny updates
-        -- it will not walk) on the robot of one design, exported to OUT_DIR/robot.xml
+        demo: the shipped policy (or, without one, a policy trained here for two tiny updates
+        -- it will not walk) on the robot of one of its designs, exported to OUT_DIR/robot.xml
     python examples/run_exported_policy.py --policy DIR --model robot.xml --design 0.04 0.04 0.5 0.1 1.0
         your files: `legs sim export ... --terrain plane --out robot.xml`, `legs export RUN --out DIR`
 
 learn.runner reads the observation layout, scales, offsets and clip, the sensor and actuator names
-and the control rate from the contract, and uses numpy, mujoco and onnxruntime only. Prints the mean
-forward velocity over the last second and the largest body tilt, for v_x = +0.2 m/s from standing.
+the sensor latency and the control rate from the contract, and uses numpy, mujoco and onnxruntime
+only. Prints the mean forward velocity over the last second and the largest body tilt, for
+v_x = +0.2 m/s from standing.
 """
 
 import argparse
@@ -20,8 +21,10 @@ import mujoco
 
 from learn.runner import walk
 
-DEMO_DESIGN = (0.04, 0.04, 0.5, 0.1, 1.0)
-DEMO_SHAPE = (0.06039, 0.02004, 0.03461, 0.04566, 0.03782, -0.88251, 0.02719, 0.01083)
+# one of the shipped policy's training designs (laminate/data/paper_space.csv), with its shape
+DEMO_DESIGN = (0.12, 0.02, 0.3, 0.4, 0.4)
+DEMO_SHAPE = (0.048090826246432815, 0.02001262137717541, 0.027026850715199134, 0.040747404762229246,
+              0.04071171205418026, -0.9240009104667763, 0.01478072621011449, 0.026747069582844826)
 
 
 def demo_files(out: Path) -> tuple[Path, Path, str]:
