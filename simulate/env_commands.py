@@ -35,14 +35,15 @@ def register_sim(simsub) -> None:
 
 
 def _design_arguments(p) -> None:
-    p.add_argument("--designs", metavar="CSV", default=None,
-                   help="designs file with shapes (default: the example legs of simulate.designs)")
+    p.add_argument("--designs", metavar="SPEC", default=None,
+                   help="designs CSV with shapes, 'space' (the shipped 409 legs) or 'space:N' (N spread over "
+                        "it); default: the example legs of simulate.designs")
 
 
 def _design_set(args):
     from .designs import DesignSet
 
-    return DesignSet.from_csv(args.designs) if args.designs else DesignSet.example()
+    return DesignSet.from_spec(args.designs or "")
 
 
 def parse_overrides(items) -> dict:

@@ -23,6 +23,13 @@ def test_sim_env_bad_input(capsys, tmp_path):
     bad.write_text("travel_offset,travel_length\n0.04,0.02\n")
     assert main(["sim", "env", "--designs", str(bad)]) == 2
     assert "missing column" in capsys.readouterr().err
+    assert main(["sim", "env", "--designs", "space:x"]) == 2
+    assert "space:N with N a whole number" in capsys.readouterr().err
+
+
+def test_sim_env_on_legs_spread_over_the_space(capsys):
+    assert main(["sim", "env", "--designs", "space:2", "--envs", "2", "--seconds", "0.02", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["policy_steps"] == 2
 
 
 def test_sim_obs_writes_description(tmp_path, capsys):
