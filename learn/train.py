@@ -162,7 +162,7 @@ class Trainer:
         if checkpoint is not None:
             self._restore(checkpoint)
         else:
-            obs, _ = self.env.reset(seed=config.seed)
+            obs, _ = self.env.reset(seed=config.seed, options=self._reset_options())
             self.obs = _to_tensor(obs, self.device)
             atomic_write(self.out_dir / "config.json", config.to_json())
 
@@ -171,6 +171,11 @@ class Trainer:
             from torch.utils.tensorboard import SummaryWriter
             self.writer = SummaryWriter(str(self.out_dir / TENSORBOARD_DIR), purge_step=self.global_step or None)
         self._trim_metrics()
+
+    def _reset_options(self) -> dict | None:
+        """First episodes of the quadruped cut at random lengths (as rsl_rl's random initial episode
+        length), so that episode ends, resets and curriculum updates spread over the updates."""
+        return {"stagger_episodes": True} if self.config.task == "locomotion" else None
 
     # -- one update ------------------------------------------------------------------------------------
     def collect_rollout(self) -> dict:
@@ -374,7 +379,7 @@ class Trainer:
             self.obs = ck["obs"].to(self.device)
         else:
             warnings.warn("the environment could not be checkpointed: its episodes restart on resume", stacklevel=2)
-            obs, _ = self.env.reset(seed=self.config.seed + self.update)
+            obs, _ = self.env.reset(seed=self.config.seed + self.update, options=self._reset_options())
             self.obs = _to_tensor(obs, self.device)
             self.episode_return[:] = 0.0
 

@@ -42,6 +42,7 @@ def test_short_real_training_logs_every_reward_term(trained):
     assert np.isfinite(last["train/value_loss"]) and last["train/learning_rate"] > 0
     assert {f"curriculum/area_delegate_{k}" for k in range(trainer.curriculum.num_delegates)} <= set(last)
     assert len(trainer.curriculum.labels) == len(trainer.env.design_set)
+    assert len(set(trainer.env._episode_limit.tolist())) > 1  # first episodes staggered, not in lockstep
 
 
 def test_resume_on_the_quadruped_continues_exactly(trained, tmp_path):
