@@ -82,6 +82,7 @@ def plot_curves(run_dir: str | Path, out_png: str | Path, title: str | None = No
         ax.set_title("designs walking (legs walk: ±0.2 m/s, 2 s)", fontsize=10)
         ax.set_xlabel("environment samples (millions)")
         ax.set_ylim(bottom=0)
+        ax.set_xlim(0, rows[-1]["global_step"] / 1e6 * 1.02)  # the whole run, like the other panels
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
         axes.ravel()[-2].axis("off")
