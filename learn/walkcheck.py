@@ -44,13 +44,18 @@ class WalkCheck:
 
 
 def training_legs(contract: dict):
-    """Legs of the designs a policy's contract was trained on, with their shapes from the shipped space."""
-    from laminate.design import paper_design_space
+    """Legs of the designs a policy's contract was trained on, with the shapes it lists (contracts
+    from before it listed them: the shapes of the shipped space)."""
+    from laminate.design import Design, Shape, paper_design_space
     from laminate.leg import evaluate
 
-    vectors = np.asarray(contract.get("design", {}).get("set", []), dtype=float)
+    design = contract.get("design", {})
+    vectors = np.asarray(design.get("set", []), dtype=float)
     if vectors.ndim != 2 or vectors.shape[1] != 5 or len(vectors) == 0:
         raise InputError("policy: its contract lists no training designs; pass --designs")
+    shapes = design.get("shapes")
+    if shapes is not None and len(shapes) == len(vectors):
+        return [evaluate(Design.from_sequence(list(v)), Shape.from_sequence(list(s))) for v, s in zip(vectors, shapes)]
     space = paper_design_space()
     table = np.array([r.design.as_array() for r in space])
     legs = []

@@ -178,6 +178,14 @@ def test_legs_walk_checks_a_design_set(trained, tmp_path, capsys):
     first = out["results"][0]
     assert first["design"] == [0.06, 0.02, 0.6, 0.0, 0.4] and len(first["mean_vx_mps"]) == 2
     assert out["walking"] == sum(r["walks"] for r in out["results"])
+    # by default: the designs the policy was trained on, with the shapes its contract lists
+    assert main(["walk", str(run), "--duration", "0.2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [r["design"] for r in out["results"]] == DesignSet.example().vectors.tolist()
+    from learn.walkcheck import training_legs
+    export_checkpoint(run, tmp_path / "c")
+    legs = training_legs(load_contract(tmp_path / "c"))
+    assert [leg.shape for leg in legs] == [leg.shape for leg in DesignSet.example().legs]
     # the criterion itself: a walk passes only when both directions are within the tolerance
     export_checkpoint(run, tmp_path / "p")
     legs = DesignSet.example(1).legs
@@ -211,3 +219,17 @@ def test_walking_checks_during_training(trained, tmp_path):
         assert torch.equal(v, t.policy.state_dict()[k]), k
     png = plot_curves(tmp_path / "run", tmp_path / "c.png")
     assert png.read_bytes()[:4] == b"\x89PNG" and read_walks(tmp_path / "run", until=1)[-1]["update"] == 1
+
+
+def test_training_legs_from_older_contracts_use_the_shipped_space():
+    from laminate.design import paper_design_space
+    from laminate.errors import InputError
+    from learn.walkcheck import training_legs
+    space = paper_design_space()
+    contract = {"design": {"set": [space[3].design.as_array().tolist(), space[7].design.as_array().tolist()]}}
+    legs = training_legs(contract)
+    assert [leg.shape for leg in legs] == [space[3].shape, space[7].shape]
+    with pytest.raises(InputError, match="is not in the shipped space"):
+        training_legs({"design": {"set": [[0.05, 0.02, 0.3, 0.1, 0.4]]}})
+    with pytest.raises(InputError, match="lists no training designs"):
+        training_legs({})
