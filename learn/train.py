@@ -275,7 +275,8 @@ class Trainer:
         """The release walking check (learn.walkcheck) of the current policy on every training design.
 
         Appends the result to RUN/walks.jsonl and TensorBoard (walk/designs_walking), and keeps the
-        checkpoint of the best check so far (most designs walking, the earliest on ties) as RUN/best.pt.
+        checkpoint of the best check so far as RUN/best.pt: most designs walking, then the smallest mean
+        |v_x − command| over all designs and both commands.
         Touches no RNG the training uses: a run with checks trains exactly like one without.
         """
         import tempfile
@@ -290,21 +291,25 @@ class Trainer:
             export_checkpoint(state, tmp)
             results = check_walking(tmp, self.env.design_set.legs, WalkCheck())
         walking = sum(r["walks"] for r in results)
+        error = _mean_tracking_error(results)
         record = {"update": self.update, "global_step": self.global_step, "walking": walking,
-                  "designs": len(results), "seconds": round(time.perf_counter() - t0, 2), "results": results}
+                  "designs": len(results), "mean_abs_error_mps": round(error, 5),
+                  "seconds": round(time.perf_counter() - t0, 2), "results": results}
         path = self.out_dir / WALKS_NAME
         previous = [json.loads(ln) for ln in path.read_text().splitlines() if ln.strip()] if path.exists() else []
-        best_before = max((r["walking"] for r in previous if r["update"] < self.update), default=-1)
+        rank = lambda r: (r["walking"], -_mean_tracking_error(r["results"]))  # noqa: E731
+        best = max((rank(r) for r in previous if r["update"] < self.update), default=(-1, -math.inf))
+        improved = rank(record) > best
         with open(path, "a") as fh:
             fh.write(json.dumps(record) + "\n")
-        if walking > best_before:
+        if improved:
             save_checkpoint(self.out_dir / BEST_NAME, state)
         if self.writer is not None:
             self.writer.add_scalar("walk/designs_walking", walking, self.global_step)
         if self.console is not None:
             stream = sys.stdout if self.console == "stdout" else self.console
             print(f"walking check at update {self.update}: {walking} of {len(results)} designs walk"
-                  f"{' (best so far, kept as ' + BEST_NAME + ')' if walking > best_before else ''} "
+                  f", mean |v_x - command| {error:.3f} m/s{' (best so far, kept as ' + BEST_NAME + ')' if improved else ''} "
                   f"[{record['seconds']:.0f} s]", file=stream, flush=True)
         return record
 
@@ -414,6 +419,13 @@ def merge_resume_config(saved: TrainConfig, requested: TrainConfig | None) -> Tr
         raise InputError(f"--resume: cannot change {', '.join(refused)} of a run (only {', '.join(RESUME_MUTABLE)}); "
                          "start a new run in another folder")
     return dataclasses.replace(saved, **changes)
+
+
+def _mean_tracking_error(results: list[dict]) -> float:
+    """Mean |v_x − command| of a walking check over its designs and both commands (+v, −v)."""
+    from .walkcheck import WalkCheck
+    v = WalkCheck().speed_mps
+    return float(np.mean([abs(x - c) for r in results for x, c in zip(r["mean_vx_mps"], (v, -v))]))
 
 
 def _duration(seconds: float) -> str:

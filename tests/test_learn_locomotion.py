@@ -214,7 +214,7 @@ def test_walking_checks_during_training(trained, tmp_path):
     assert [w["update"] for w in walks] == [1, 2]
     assert all(w["designs"] == 5 and w["walking"] == sum(r["walks"] for r in w["results"]) for w in walks)
     best = torch.load(tmp_path / "run" / "best.pt", weights_only=False)
-    assert best["update"] == max(walks, key=lambda w: (w["walking"], -w["update"]))["update"]
+    assert best["update"] == max(walks, key=lambda w: (w["walking"], -w["mean_abs_error_mps"]))["update"]
     for k, v in plain.policy.state_dict().items():
         assert torch.equal(v, t.policy.state_dict()[k]), k
     png = plot_curves(tmp_path / "run", tmp_path / "c.png")
