@@ -332,12 +332,13 @@ class Trainer:
         frac = self.update / max(self.config.max_updates, 1)
         bar = "#" * int(20 * frac) + "." * (20 - int(20 * frac))
         self._last_episode.update({k: v for k, v in s.items() if k.startswith("episode/")})
-        track = self._last_episode.get("episode/tracking", float("nan"))
-        length = self._last_episode.get("episode/length", float("nan"))
+        track = self._last_episode.get("episode/tracking")
+        length = self._last_episode.get("episode/length")
+        episodes = "no episode ended yet" if track is None else f"ep len {length:.0f} tracking {track:.3f}"
         print(f"[{bar}] update {self.update}/{self.config.max_updates} | "
               f"{s['perf/samples_per_s']:,.0f} samples/s (rollout {s['perf/samples_per_s_rollout']:,.0f}, "
               f"update {s['perf/samples_per_s_update']:,.0f}) | reward {s.get('reward/total', 0.0):.3f}/step "
-              f"| ep len {length:.0f} tracking {track:.3f} | area {s['curriculum/area_mean']:.2f} | "
+              f"| {episodes} | area {s['curriculum/area_mean']:.2f} | "
               f"kl {s['train/kl']:.4f} lr {s['train/learning_rate']:.1e} | ETA {eta}",
               file=stream, flush=True)
 
