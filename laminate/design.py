@@ -189,3 +189,10 @@ def paper_design_space() -> list[LegRecord]:
 
     text = files("laminate").joinpath("data/paper_space.csv").read_text()
     return parse_csv(text, source="paper_space.csv")
+
+
+def find_record(records: Sequence[LegRecord], design_values) -> LegRecord | None:
+    """The first record whose design equals `design_values` (five numbers, to 1e-9), or None."""
+    table = np.array([r.design.as_array() for r in records]).reshape(-1, 5)
+    hit = np.flatnonzero(np.abs(table - np.asarray(design_values, dtype=float)).max(axis=1) < 1e-9)
+    return records[hit[0]] if hit.size else None

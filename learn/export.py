@@ -128,12 +128,12 @@ def sensor_latency(env: dict, config: dict) -> dict:
     latency = env.get("latency")
     if latency is None:  # checkpoints written before the environment described its latency
         try:
-            from simulate.env import EnvConfig
+            from simulate.env import SENSOR_FRAME, EnvConfig
         except ImportError:
             return {"sensor_latency_s": 0.0, "terms": [], "note": "unknown: the training latency was not recorded"}
         cfg = EnvConfig().with_overrides((config or {}).get("env", {})).latency
         latency = {"range_s": list(cfg.range_s), "jitter_s": cfg.jitter_s, "frame_dt_s": cfg.frame_dt_s,
-                   "terms": ["joint_pos", "joint_vel", "gravity", "angular_velocity"]}
+                   "terms": [name for name, _ in SENSOR_FRAME]}
     lo, hi = latency["range_s"]
     return {"trained_range_s": [float(lo), float(hi)], "jitter_s": float(latency["jitter_s"]),
             "frame_dt_s": float(latency["frame_dt_s"]), "terms": list(latency["terms"]),

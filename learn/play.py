@@ -13,8 +13,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 from laminate.errors import InputError
 
 VIDEO_FPS = 50
@@ -39,17 +37,16 @@ def policy_folder(source: str, workdir: Path) -> Path:
 def leg_for(values) -> object:
     """The laminate Leg of five design values: its shape from the shipped space or the example legs
     when the design is there (as trained on), else solved."""
-    from laminate.design import Design, Shape, paper_design_space
+    from laminate.design import Design, LegRecord, Shape, find_record, paper_design_space
     from laminate.leg import evaluate
     from laminate.optimise import solve
     from simulate.designs import EXAMPLE_LEGS
 
     design = Design(*values)
-    known = [(r.design.as_array(), r.shape) for r in paper_design_space()]
-    known += [(np.asarray(d), Shape(*s)) for d, s in EXAMPLE_LEGS]
-    for d, shape in known:
-        if np.allclose(d, design.as_array(), rtol=0, atol=1e-9):
-            return evaluate(design, shape)
+    examples = [LegRecord(Design(*d), Shape(*s)) for d, s in EXAMPLE_LEGS]
+    known = find_record(paper_design_space(), design.as_array()) or find_record(examples, design.as_array())
+    if known is not None:
+        return evaluate(design, known.shape)
     result = solve(design, seed=0)
     if not result.valid:
         raise InputError("design: the optimiser found no valid leg shape for these design values")

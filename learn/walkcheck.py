@@ -46,7 +46,7 @@ class WalkCheck:
 def training_legs(contract: dict):
     """Legs of the designs a policy's contract was trained on, with the shapes it lists (contracts
     from before it listed them: the shapes of the shipped space)."""
-    from laminate.design import Design, Shape, paper_design_space
+    from laminate.design import Design, Shape, find_record, paper_design_space
     from laminate.leg import evaluate
 
     design = contract.get("design", {})
@@ -57,14 +57,13 @@ def training_legs(contract: dict):
     if shapes is not None and len(shapes) == len(vectors):
         return [evaluate(Design.from_sequence(list(v)), Shape.from_sequence(list(s))) for v, s in zip(vectors, shapes)]
     space = paper_design_space()
-    table = np.array([r.design.as_array() for r in space])
     legs = []
     for v in vectors:
-        hit = np.flatnonzero(np.abs(table - v).max(axis=1) < 1e-9)
-        if hit.size == 0:
+        record = find_record(space, v)
+        if record is None:
             raise InputError(f"policy: training design {v.tolist()} is not in the shipped space; "
                              "pass --designs with a CSV that has its shape")
-        legs.append(evaluate(space[hit[0]].design, space[hit[0]].shape))
+        legs.append(evaluate(record.design, record.shape))
     return legs
 
 

@@ -46,7 +46,7 @@ ACTION_SCALE_RAD = 0.5
 _UP = np.array([0.0, 0.0, 1.0])
 # per-env arrays that carry an env from one step to the next (get_state / set_state)
 _STATE_ARRAYS = ("_state", "_warmstart", "_hip_hist", "_hip_sum", "_hip_count", "design_ids", "commands", "cells",
-                 "step_count", "_episode_limit", "_q_offset", "_input_range", "_design_vec", "_gdir", "_damping",
+                 "step_count", "_episode_limit", "_q_offset", "_input_range", "_design_vec", "_gdir",
                  "_last_action", "_expected_time")
 SENSOR_FRAME = (("joint_pos", 8), ("joint_vel", 8), ("gravity", 3), ("angular_velocity", 3))
 EPISODE_FIELDS = ("env_ids", "design_ids", "cells", "commands", "mean_tracking_reward", "length", "terminated",
@@ -300,7 +300,6 @@ class LocomotionEnv(VectorEnv):
         self._input_range = np.zeros(n)
         self._design_vec = np.zeros((n, 5))
         self._gdir = np.zeros((n, 3))  # unit gravity direction in the floor (= world) frame
-        self._damping = np.zeros((n, 8))
         self._last_action = np.zeros((n, 8))
         self._acc = {"tracking": np.zeros(n), "power": np.zeros(n), "velocity": np.zeros((n, 3)),
                      "terms": np.zeros((n, len(R.TERM_NAMES)))}
@@ -403,7 +402,7 @@ class LocomotionEnv(VectorEnv):
         wz = st[:, :, qv0 + lay.root_qvel[5]].mean(axis=1)
         # net servo torque and joint velocity at the same instants (sensordata of each physics step)
         joint_vel_k = sens[:, :, lay.joint_vel]
-        torque_k = sens[:, :, lay.actuator_force] - self._damping[:, None, :] * joint_vel_k
+        torque_k = sens[:, :, lay.actuator_force] - self._params["damping"][:, None, :] * joint_vel_k
 
         hips = q[:, HIP_INDEX]
         self._hip_sum += hips - self._hip_hist[:, self._hip_head]  # running sum over the window
@@ -575,7 +574,7 @@ class LocomotionEnv(VectorEnv):
         nom = {key: v[designs] for key, v in self._nominal.items()}
         par = self._params
         par["kp"][ids] = nom["kp"] * rnd.kp_scale
-        par["damping"][ids] = damping = nom["damping"] * rnd.damping_scale
+        par["damping"][ids] = nom["damping"] * rnd.damping_scale
         par["armature"][ids] = nom["armature"] * rnd.armature_scale
         par["frictionloss"][ids] = nom["frictionloss"] * rnd.friction_scale
         par["max_torque"][ids] = nom["max_torque"] * rnd.torque_limit_scale
@@ -601,7 +600,6 @@ class LocomotionEnv(VectorEnv):
         self._input_range[ids] = vec[:, 2]
         self._q_offset[ids] = q_offset(vec[:, 2])
         self._gdir[ids] = gravity / self._gravity_norm
-        self._damping[ids] = damping
         self._last_action[ids] = 0.0
         self.step_count[ids] = 0
         self._episode_limit[ids] = cfg.episode_steps
