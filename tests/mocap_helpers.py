@@ -1,0 +1,113 @@
+"""Test helpers: write an OptiTrack Motive CSV export from a simulated body pose.
+
+The simulation's world is z-up with the robot's body frame x forward, z up; Motive's world is
+Y-up. The writer maps world (x, y, z) to Motive (x, z, −y) and gives the rigid body Motive's axes
+at the standing pose (forward +X, up +Y: `robot.mocap.RigidBodyAxes()`'s defaults), so that
+reading the file back must undo both mappings to get the simulator's velocities.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+
+# world (z-up) coordinates -> Motive (Y-up) coordinates: x -> X, y -> -Z, z -> Y
+WORLD_TO_MOTIVE = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+
+
+def _matrix_from_wxyz(q: np.ndarray) -> np.ndarray:
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    w, x, y, z = q.T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
+    ], axis=-2)
+
+
+def _quat_xyzw(r: np.ndarray) -> np.ndarray:
+    """Quaternions (x, y, z, w) of rotation matrices (N, 3, 3) (Shepperd's method, w >= 0)."""
+    out = np.empty((r.shape[0], 4))
+    for i, m in enumerate(r):
+        tr = np.trace(m)
+        if tr > 0:
+            s = 2.0 * np.sqrt(tr + 1.0)
+            q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
+        else:
+            k = int(np.argmax(np.diag(m)))
+            a, b, c = k, (k + 1) % 3, (k + 2) % 3
+            s = 2.0 * np.sqrt(1.0 + m[a, a] - m[b, b] - m[c, c])
+            q = [0.0, 0.0, 0.0, (m[c, b] - m[b, c]) / s]
+            q[a] = 0.25 * s
+            q[b] = (m[b, a] + m[a, b]) / s
+            q[c] = (m[c, a] + m[a, c]) / s
+        q = np.asarray(q)
+        out[i] = q if q[3] >= 0 else -q
+    return out
+
+
+def motive_pose(position_world_m: np.ndarray, quat_wxyz: np.ndarray):
+    """Motive position (N, 3) and rigid-body quaternion x, y, z, w (N, 4) of a simulated body pose."""
+    a = WORLD_TO_MOTIVE
+    r_world = _matrix_from_wxyz(np.asarray(quat_wxyz, dtype=float))
+    r_motive = a @ r_world @ a.T  # rigid body created with Motive's axes while the robot stood level
+    return np.asarray(position_world_m, dtype=float) @ a.T, _quat_xyzw(r_motive)
+
+
+def write_motive_csv(path: str | Path, time_s, position_world_m, quat_wxyz, *, rigid_body: str = "robot",
+                     frame_rate_hz: float = 120.0, capture_rate_hz: float | None = None,
+                     occluded=None, capture_start: datetime | None = None, length_units: str = "Meters",
+                     other_body: str | None = "wand", markers: int = 3, format_version: str = "1.23") -> Path:
+    """Write a Motive CSV export of one rigid body (plus another body and markers, as real exports have).
+
+    `time_s` are the frame times from the capture start; `occluded` a boolean mask of frames left
+    empty. Positions are written in `length_units`.
+    """
+    t = np.asarray(time_s, dtype=float)
+    pos, quat = motive_pose(position_world_m, quat_wxyz)
+    scale = {"Meters": 1.0, "Centimeters": 100.0, "Millimeters": 1000.0}[length_units]
+    pos = pos * scale
+    occ = np.zeros(t.size, bool) if occluded is None else np.asarray(occluded, bool)
+    start = capture_start or datetime(2026, 12, 15, 14, 37, 4, 250000)
+    start_text = start.strftime("%Y-%m-%d %I.%M.%S.") + f"{start.microsecond // 1000:03d}" + start.strftime(" %p")
+    meta = ["Format Version", format_version, "Take Name", "Take 2026-12-15 trial", "Take Notes", "",
+            "Capture Frame Rate", f"{capture_rate_hz or frame_rate_hz:.6f}",
+            "Export Frame Rate", f"{frame_rate_hz:.6f}", "Capture Start Time", start_text,
+            "Capture Start Frame", "0", "Total Frames in Take", str(t.size), "Total Exported Frames", str(t.size),
+            "Rotation Type", "Quaternion", "Length Units", length_units, "Coordinate Space", "Global"]
+    types, names, ids, kinds, comps = ["", "Type"], ["", "Name"], ["", "ID"], ["", ""], ["Frame", "Time (Seconds)"]
+
+    def add(ty, name, ident, kind, axes):
+        for ax in axes:
+            types.append(ty), names.append(name), ids.append(ident), kinds.append(kind), comps.append(ax)
+
+    bodies = [(other_body, "2")] if other_body else []
+    bodies.append((rigid_body, "1"))  # the robot is not necessarily the first body
+    for name, ident in bodies:
+        add("Rigid Body", name, ident, "Rotation", "XYZW")
+        add("Rigid Body", name, ident, "Position", "XYZ")
+        add("Rigid Body", name, ident, "Mean Marker Error", [""])
+    for m in range(markers):
+        add("Rigid Body Marker", f"{rigid_body}:Marker{m + 1}", f"1{m}", "Position", "XYZ")
+        add("Rigid Body Marker", f"{rigid_body}:Marker{m + 1}", f"1{m}", "Marker Quality", [""])
+
+    lines = [",".join(meta), "", ",".join(types), ",".join(names), ",".join(ids), ",".join(kinds), ",".join(comps)]
+    rng = np.random.default_rng(0)
+    for i in range(t.size):
+        row = [str(i), f"{t[i]:.6f}"]
+        for name, _ in bodies:
+            if name == rigid_body:
+                if occ[i]:
+                    row += [""] * 8
+                else:
+                    row += [f"{v:.9f}" for v in quat[i]] + [f"{v:.9f}" for v in pos[i]] + ["0.000210"]
+            else:
+                row += ["0", "0", "0", "1", f"{0.5 * scale:.6f}", "0", "0", "0.000150"]
+        for m in range(markers):
+            row += [""] * 4 if occ[i] else [f"{v:.6f}" for v in pos[i] + rng.normal(0, 0.01 * scale, 3)] + ["1"]
+        lines.append(",".join(row))
+    path = Path(path)
+    path.write_text("\n".join(lines) + "\n")
+    return path
