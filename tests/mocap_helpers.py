@@ -56,6 +56,25 @@ def motive_pose(position_world_m: np.ndarray, quat_wxyz: np.ndarray):
     return np.asarray(position_world_m, dtype=float) @ a.T, _quat_xyzw(r_motive)
 
 
+def circle_trajectory(rate_hz: float, seconds: float, v_mps: float, w_radps: float, roll_rad: float = 0.15,
+                      roll_hz: float = 1.3, t0_s: float = 0.0):
+    """A body driving a circle at v forward and w yaw rate while rolling and bobbing.
+
+    Returns frame times, world positions (N, 3), quaternions w, x, y, z (N, 4) with R = Rz(ψ)·Rx(φ),
+    and the analytic body-frame angular velocity (N, 3); the body-frame forward velocity is v exactly.
+    """
+    t = t0_s + np.arange(int(round(seconds * rate_hz))) / rate_hz
+    psi = w_radps * t
+    roll = roll_rad * np.sin(2 * np.pi * roll_hz * t)
+    droll = roll_rad * 2 * np.pi * roll_hz * np.cos(2 * np.pi * roll_hz * t)
+    r = v_mps / w_radps
+    pos = np.stack([r * np.sin(psi), r * (1 - np.cos(psi)), 0.08 + 0.01 * np.sin(2 * np.pi * 4 * t)], axis=1)
+    cz, sz, cx, sx = np.cos(psi / 2), np.sin(psi / 2), np.cos(roll / 2), np.sin(roll / 2)
+    quat = np.stack([cz * cx, cz * sx, sz * sx, sz * cx], axis=1)  # (cz + sz k)(cx + sx i)
+    ang = np.stack([droll, w_radps * np.sin(roll), w_radps * np.cos(roll)], axis=1)
+    return t, pos, quat, ang
+
+
 def write_motive_csv(path: str | Path, time_s, position_world_m, quat_wxyz, *, rigid_body: str = "robot",
                      frame_rate_hz: float = 120.0, capture_rate_hz: float | None = None,
                      occluded=None, capture_start: datetime | None = None, length_units: str = "Meters",

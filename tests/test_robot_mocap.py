@@ -7,28 +7,14 @@ import pytest
 
 from laminate.errors import InputError
 from robot.mocap import RigidBodyAxes, body_velocity, parse_motive_csv, read_motive_csv, rigid_body_names
-from tests.mocap_helpers import write_motive_csv
+from tests.mocap_helpers import circle_trajectory, write_motive_csv
 
 V_MPS, W_RADPS = 0.35, 0.6
 
 
 def _circle(rate_hz, seconds=3.0):
-    """A body driving a circle at V forward and W yaw rate, rolling and bobbing; analytic body velocities."""
-    t = np.arange(int(seconds * rate_hz)) / rate_hz
-    psi = W_RADPS * t
-    roll = 0.15 * np.sin(2 * np.pi * 1.3 * t)
-    droll = 0.15 * 2 * np.pi * 1.3 * np.cos(2 * np.pi * 1.3 * t)
-    r = V_MPS / W_RADPS
-    pos = np.stack([r * np.sin(psi), r * (1 - np.cos(psi)), 0.08 + 0.01 * np.sin(2 * np.pi * 4 * t)], axis=1)
-    qz = np.stack([np.cos(psi / 2), 0 * t, 0 * t, np.sin(psi / 2)], axis=1)
-    qx = np.stack([np.cos(roll / 2), np.sin(roll / 2), 0 * t, 0 * t], axis=1)
-    w0, v0 = qz[:, :1], qz[:, 1:]
-    w1, v1 = qx[:, :1], qx[:, 1:]
-    quat = np.concatenate([w0 * w1 - np.sum(v0 * v1, axis=1, keepdims=True),
-                           w0 * v1 + w1 * v0 + np.cross(v0, v1)], axis=1)  # R = Rz(psi) Rx(roll)
-    wz_body = W_RADPS * np.cos(roll)
-    wx_body = droll
-    return t, pos, quat, wz_body, wx_body
+    t, pos, quat, ang = circle_trajectory(rate_hz, seconds, V_MPS, W_RADPS)
+    return t, pos, quat, ang[:, 2], ang[:, 0]
 
 
 @pytest.mark.parametrize("rate_hz", [240.0, 90.0])
