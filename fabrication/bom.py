@@ -1,7 +1,9 @@
 """Bill of materials: the items of the paper's Table 6 (prices of Dec 23rd 2024, USD, from the
-paper's appendix A) with the quantities this design needs: sheet area per material as cut
+paper's appendix A) with the quantities this design needs: sheet area per layer as cut
 (panel = parts + moats + web + margins, i.e. the supporting structure included), adhesive
-films, PLA by printed mass; the robot's other items as in the paper.
+films, PLA by printed mass, the registration pins and jig; the robot's other items as in the
+paper. Every sheet line is the layer stack's stock at the stack's thickness (one source for the
+model and the order), so the BOM changes with `--stack`.
 """
 
 from __future__ import annotations
@@ -9,6 +11,8 @@ from __future__ import annotations
 import csv
 import io
 from dataclasses import dataclass
+
+from laminate.errors import InputError
 
 INCH = 0.0254
 FOOT = 12 * INCH
@@ -29,25 +33,32 @@ CATALOGUE = {
     "mcu": CatalogueItem("MCU", "ROBOTIS OpenCM9.04-C", 23.80, "piece", 1.0, "Electronics"),
     "battery": CatalogueItem("Battery", "TATTU 11.1V 3S 450mAh 75C XT30 plug", 15.99, "piece", 1.0, "Electronics"),
     "imu": CatalogueItem("IMU", "Adafruit BNO055", 34.95, "piece", 1.0, "Electronics"),
-    "fiberglass_015": CatalogueItem("Fiberglass", 'ACP Composites FSB-015-05-P 0.015" 36" x 48"', 105.45, "sheet",
-                                    36 * INCH * 48 * INCH, "Structures"),
-    "fiberglass_030": CatalogueItem("Fiberglass", 'ACP Composites FSB-030-05-P 0.030" 36" x 48"', 94.55, "sheet",
-                                    36 * INCH * 48 * INCH, "Structures"),
-    "fiberglass_063": CatalogueItem("Fiberglass", 'ACP Composites FSB-063-05-P 0.063" 36" x 48"', 138.80, "sheet",
-                                    36 * INCH * 48 * INCH, "Structures"),
-    "polyester": CatalogueItem("Polyester", "Grafix Dura-Lar 0.005\" 40\" x 25'", 54.10, "roll",
-                               40 * INCH * 25 * FOOT, "Structures"),
-    "adhesive": CatalogueItem("Adhesive", "DRYTAC MHA25328 25.5\" x 328'", 436.49, "roll",
-                              25.5 * INCH * 328 * FOOT, "Structures"),
     "pla": CatalogueItem("3D printed", "Ultimaker PLA 2.85mm 750g", 58.00, "spool", 0.75, "Structures"),
     "misc": CatalogueItem("Screws, staples, wires, zip ties, friction tape, etc.", "rough estimate (paper)", 5.00,
                           "lot", 1.0, "Structures"),
 }
 
-# Which stock each fabricated layer is cut from (by the paper stack's layer names).
-LAYER_STOCK = {"fiberglass_thin": "fiberglass_015", "fiberglass_thick": "fiberglass_030",
-               "stiffener": "fiberglass_063", "polyester": "polyester"}
-BODY_PLATES_M = (0.1305, 0.030, 2)  # platform.md: top and bottom plate, 1.7 mm fiberglass
+BODY_PLATES_M = (0.1305, 0.030, 2)  # platform.md: top and bottom plate, cut from the stiffener sheet
+PART_BY_ROLE = {"structure": "Fiberglass", "hinge": "Polyester", "adhesive": "Adhesive"}
+
+
+def stock_item(layer) -> CatalogueItem:
+    """The BOM item of a stack layer: its stock (vendor part, unit, price) at the layer's thickness."""
+    st = layer.stock
+    if st is None:
+        raise InputError(f"stack: layer {layer.name} names no stock to order (add a stock to the stack file)")
+    details = f"{st.vendor_part}; {st.name}, {layer.thickness_m * 1e3:.3f} mm as the model computes"
+    return CatalogueItem(PART_BY_ROLE[layer.material.role], details, st.unit_cost_usd, st.unit, st.unit_area_m2,
+                         "Structures")
+
+
+def registration_items(cfg, n_pins: int) -> list[CatalogueItem]:
+    """Dowel pins and the jig plate of the release-cut registration (not in the paper's Table 6: unpriced)."""
+    d = cfg.pin_diameter_m * 1e3
+    return [CatalogueItem("Dowel pins", f"steel dowel pin Ø{d:g} mm x {cfg.dowel_length_m * 1e3:g} mm (ISO 2338 m6), "
+                          f"{n_pins} per jig", 0.0, "piece", 1.0, "Structures"),
+            CatalogueItem("Jig plate", f"{cfg.jig_thickness_m * 1e3:g} mm plywood, MDF or acrylic (not fiberglass), "
+                          "cut from jig.dxf", 0.0, "plate", 1.0, "Structures")]
 
 
 @dataclass(frozen=True)
@@ -127,24 +138,30 @@ def build_bom(layout, printed_mass_kg_per_leg: float) -> Bom:
         BomLine("battery", CATALOGUE["battery"], 1.0, False, "robot"),
         BomLine("imu", CATALOGUE["imu"], 1.0, False, "robot"),
     ]
-    names = [s.name for s in layout.sheets]
-    for layer, key in LAYER_STOCK.items():
-        if layer not in names:
+    m = layout.cfg.margin_m
+    stack = layout.parts.stack
+    adhesive_films = {}
+    for s in layout.sheets:
+        item = stock_item(s.layer)
+        if s.layer.material.role == "adhesive":  # films of one stock share a line
+            adhesive_films.setdefault(item, []).append(s.name)
             continue
-        item = CATALOGUE[key]
-        area, basis = panel, f"panel {W * 1e3:.0f} x {H * 1e3:.0f} mm"
-        if key == "fiberglass_063":
+        lines.append(BomLine(s.name, item, panel / item.stock_amount, True,
+                             f"panel {W * 1e3:.0f} x {H * 1e3:.0f} mm" +
+                             (" (stiffeners and femur plates)" if s.name == stack.stiffener.name else "")))
+        if s.name == stack.stiffener.name:
             lx, ly, n = BODY_PLATES_M
-            m = layout.cfg.margin_m
             plates = (lx + 2 * m) * (n * ly + (n + 1) * m)
-            lines.append(BomLine(key, item, panel / item.stock_amount, True, basis + " (stiffeners and femur plates)"))
-            lines.append(BomLine(key + "_body", item, plates / item.stock_amount, False,
-                                 f"{n} body plates {lx * 1e3:.1f} x {ly * 1e3:.0f} mm with margins"))
-            continue
-        lines.append(BomLine(key, item, area / item.stock_amount, True, basis))
-    films = sum(1 for s in layout.sheets if s.layer.material.role == "adhesive")
-    lines.append(BomLine("adhesive", CATALOGUE["adhesive"], films * panel / CATALOGUE["adhesive"].stock_amount, True,
-                         f"{films} films of the panel"))
+            lines.append(BomLine(s.name + "_body", item, plates / item.stock_amount, False,
+                                 f"{n} body plates {lx * 1e3:.1f} x {ly * 1e3:.0f} mm with margins (body_plates.dxf)"))
+    for item, names in adhesive_films.items():
+        lines.append(BomLine("adhesive", item, len(names) * panel / item.stock_amount, True,
+                             f"{len(names)} films of the panel"))
+    pins, jig = registration_items(layout.cfg, len(layout.pins))
+    lines.append(BomLine("dowel_pins", pins, float(len(layout.pins)), True,
+                         "release-cut registration (plan.md); not priced in the paper"))
+    lines.append(BomLine("jig_plate", jig, 1.0, True,
+                         f"jig {layout.jig_size_m[0] * 1e3:.0f} x {layout.jig_size_m[1] * 1e3:.0f} mm; not priced in the paper"))
     pla = printed_mass_kg_per_leg * copies
     lines.append(BomLine("pla", CATALOGUE["pla"], pla / CATALOGUE["pla"].stock_amount, True,
                          f"{pla * 1e3:.1f} g of leg parts ({copies} legs); body parts not included"))
@@ -152,4 +169,4 @@ def build_bom(layout, printed_mass_kg_per_leg: float) -> Bom:
     return Bom(tuple(lines), copies)
 
 
-__all__ = ["CATALOGUE", "Bom", "BomLine", "build_bom", "LAYER_STOCK"]
+__all__ = ["CATALOGUE", "Bom", "BomLine", "build_bom", "stock_item", "registration_items", "BODY_PLATES_M"]

@@ -18,7 +18,6 @@ from pathlib import Path
 
 from laminate.errors import InputError
 from laminate.mass import leg_mass_properties
-from laminate.materials import paper_stack
 from laminate.parts import PartsConfig, leg_parts
 from laminate.prbm_check import PrbmLimits, check_leg
 
@@ -27,6 +26,7 @@ from .config import FabConfig
 from .drawing import leg_drawing_png
 from .files import dxf_bytes, ops_vertices_mm, preview_png, svg_text
 from .plan import plan_markdown
+from .plates import JIG_OPERATIONS, PLATE_OPERATIONS, body_plates, jig_plate
 from .printed import PrintConfig, printed_parts
 from .sheet import OPERATIONS, RELEASE_OPERATIONS, build_layout
 
@@ -44,35 +44,48 @@ def design_label(leg) -> str:
             f"{d.series_stiffness:g}]")
 
 
+def _cut_files(stem: str, role: str, ops: dict, colours: dict, width_m: float, height_m: float, title: str,
+               previews: bool) -> list[OutputFile]:
+    """DXF, SVG (and PNG preview) of one set of cut rings."""
+    verts = ops_vertices_mm(ops)
+    dxf = dxf_bytes(verts, colours, title)
+    out = [OutputFile(f"{stem}.dxf", f"{role}, DXF mm", dxf),
+           OutputFile(f"{stem}.svg", f"{role}, SVG mm", svg_text(verts, colours, width_m, height_m, title).encode())]
+    if previews:
+        out.append(OutputFile(f"{stem}.png", f"preview of {stem}.dxf rendered from the DXF", preview_png(dxf, title)))
+    return out
+
+
 def build_outputs(leg, fab: FabConfig = FabConfig(), parts_config: PartsConfig = PartsConfig(),
                   print_config: PrintConfig = PrintConfig(), stack=None, limits: PrbmLimits = PrbmLimits(),
-                  previews: bool = True) -> tuple[list[OutputFile], dict]:
-    """All output files of one leg design (nothing written), and a summary for reports."""
-    stack = stack if stack is not None else paper_stack()
+                  previews: bool = True, loads: dict | None = None,
+                  accept_flags: bool = False) -> tuple[list[OutputFile], dict]:
+    """All output files of one leg design (nothing written), and a summary for reports.
+
+    `stack`: the layer stack to cut from; it must be the one the leg was solved for (the leg's
+    constants carry it), else InputError with the stiffness each spring would get. `loads`: a
+    `legs sim loads` payload for the flexure check. The check's flags go into plan.md and the
+    summary (`prbm_flags`); `accept_flags` records that the user accepted them."""
+    stack = stack if stack is not None else leg.constants.stack
     label = design_label(leg)
     lp = leg_parts(leg, stack, parts_config)
     layout = build_layout(lp, fab, label=label)
     files: list[OutputFile] = []
     W, H = layout.panel_size_m
     for s in layout.sheets:
-        stem = f"{s.index + 1:02d}_{s.name}"
-        verts = ops_vertices_mm(s.ops)
         title = f"layer {s.index + 1}/{len(layout.sheets)} {s.name} {s.layer.thickness_m * 1e3:.3g} mm {label}"
-        dxf = dxf_bytes(verts, OPERATIONS, title)
-        files.append(OutputFile(f"{stem}.dxf", f"cut file, layer {s.index + 1} ({s.name}), DXF mm", dxf))
-        files.append(OutputFile(f"{stem}.svg", f"cut file, layer {s.index + 1} ({s.name}), SVG mm",
-                                svg_text(verts, OPERATIONS, W, H, title).encode()))
-        if previews:
-            files.append(OutputFile(f"{stem}.png", f"preview of layer {s.index + 1} rendered from its DXF",
-                                    preview_png(dxf, title)))
-    rverts = ops_vertices_mm(layout.release_ops)
-    rdxf = dxf_bytes(rverts, RELEASE_OPERATIONS, f"release cut {label}")
-    files.append(OutputFile("release.dxf", "release cut through the laminated stack (frees every tab), DXF mm", rdxf))
-    files.append(OutputFile("release.svg", "release cut, SVG mm",
-                            svg_text(rverts, RELEASE_OPERATIONS, W, H, f"release cut {label}").encode()))
+        files += _cut_files(f"{s.index + 1:02d}_{s.name}", f"cut file, layer {s.index + 1} ({s.name})", s.ops,
+                            OPERATIONS, W, H, title, previews)
+    files += _cut_files("release", "release cut through the laminated stack (frees every tab)", layout.release_ops,
+                        RELEASE_OPERATIONS, W, H, f"release cut {label}", previews)
+    jig = jig_plate(layout, label)
+    files += _cut_files("jig", f"jig plate for the release cut ({fab.jig_thickness_m * 1e3:g} mm plywood/MDF/acrylic, "
+                        "dowels pressed in)", jig.ops, JIG_OPERATIONS, jig.width_m, jig.height_m, f"jig {label}", previews)
+    plates = body_plates(fab, label)
+    files += _cut_files("body_plates", f"the robot's two body plates ({stack.stiffener.name} sheet, "
+                        f"{stack.stiffener.thickness_m * 1e3:.3g} mm)", plates.ops, PLATE_OPERATIONS, plates.width_m,
+                        plates.height_m, f"body plates {stack.stiffener.thickness_m * 1e3:.3g} mm", previews)
     if previews:
-        files.append(OutputFile("release.png", "preview of the release cut rendered from its DXF",
-                                preview_png(rdxf, f"release cut {label}")))
         files.append(OutputFile("leg.png", "drawing of the assembled leg (strips edge-on, hinges, femur)",
                                 leg_drawing_png(lp, label)))
     printed = printed_parts(lp, print_config)
@@ -82,14 +95,15 @@ def build_outputs(leg, fab: FabConfig = FabConfig(), parts_config: PartsConfig =
     bom = build_bom(layout, sum(p.mass_kg for p in printed))
     files.append(OutputFile("bom.csv", "bill of materials, CSV", bom.csv().encode()))
     files.append(OutputFile("bom.md", "bill of materials, Markdown", bom.markdown(f"Bill of materials, {label}").encode()))
-    prbm = check_leg(leg, stack, limits, lp)
+    prbm = check_leg(leg, stack, limits, lp, loads=loads)
     mass = leg_mass_properties(leg, stack, parts_config)
     files.append(OutputFile("mass.json", "mass, centre of mass and inertia of every part (SI, leg frame)",
                             json.dumps({k: v.to_json() for k, v in mass.items()}, indent=1).encode()))
     plan_files = files + [OutputFile("plan.md", "fabrication plan: steps, machines, times, fume warning", b""),
                           OutputFile("manifest.json", "this list of files with their roles", b"")]
     files.append(OutputFile("plan.md", "fabrication plan: steps, machines, times, fume warning",
-                            plan_markdown(leg, layout, bom, printed, prbm, plan_files, label).encode()))
+                            plan_markdown(leg, layout, bom, printed, prbm, plan_files, label,
+                                          accepted=accept_flags, loads_given=loads is not None).encode()))
     summary = {
         "design": leg.design.as_dict(), "shape": leg.shape.as_dict(), "valid": bool(leg.valid),
         "panel_mm": [round(W * 1e3, 2), round(H * 1e3, 2)],
@@ -103,7 +117,9 @@ def build_outputs(leg, fab: FabConfig = FabConfig(), parts_config: PartsConfig =
         "printed_mass_g_per_leg": round(sum(p.mass_kg for p in printed) * 1e3, 3),
         "laminate_mass_g_per_leg": round(sum(v.mass_kg for v in mass.values()) * 1e3, 3),
         "bom_total_usd": round(bom.total_usd, 2), "legs_share": round(bom.legs_share, 5),
-        "prbm_ok": prbm.ok, "fab_config": asdict(fab),
+        "prbm_ok": prbm.ok, "prbm_flags": prbm.flag_lines(), "flags_accepted": bool(accept_flags and not prbm.ok),
+        "flexure_load_case": next(f.load_case for f in prbm.flexures if f.name == "series_spring" and f.counts),
+        "stack": stack.name, "fab_config": asdict(fab),
     }
     manifest = dict(summary, files=[{"path": f.path, "role": f.role, "bytes": len(f.data),
                                      "sha256": hashlib.sha256(f.data).hexdigest()} for f in files])

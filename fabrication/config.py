@@ -22,13 +22,16 @@ class FabConfig:
     margin_m: float = 10e-3  # panel border around the nest: alignment pins and the label live here
     tab_width_m: float = 1.0e-3  # support tab (bridge) width
     tab_spacing_m: float = 45e-3  # at most this far between tabs along a part's side
-    pin_diameter_m: float = 5e-3  # alignment pins through every layer
+    pin_diameter_m: float = 5e-3  # alignment pin holes through every layer (Ø5 mm dowels, close slip fit)
+    dowel_length_m: float = 10e-3  # dowel pins pressed into the jig plate (BOM)
+    jig_thickness_m: float = 6e-3  # jig plate (plywood, MDF or acrylic) the dowels stand in
     label_height_m: float = 3e-3  # engraved layer label
     release_clearance_m: float = 0.5e-3  # the release loop is this much wider than a tab on each side
 
     def __post_init__(self):
         for name in ("sheet_width_m", "sheet_height_m", "moat_m", "web_m", "margin_m", "tab_width_m",
-                     "tab_spacing_m", "pin_diameter_m", "label_height_m", "release_clearance_m"):
+                     "tab_spacing_m", "pin_diameter_m", "label_height_m", "release_clearance_m", "dowel_length_m",
+                     "jig_thickness_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v > 0):
                 raise InputError(f"fab config: {name} must be > 0, got {v}")

@@ -17,8 +17,19 @@ from .arcs import bulge_arc, flatten, ring_to_bulges
 
 MM = 1e3
 ARC_TOL_MM = 1e-4
-ACI_RGB = {1: (255, 0, 0), 2: (255, 255, 0), 3: (0, 170, 0), 4: (0, 170, 200), 5: (0, 0, 255), 6: (200, 0, 200),
+SVG_PAGE_MARGIN_MM = 5.0  # the SVG page reaches this far beyond the outermost cut
+# The one colour table of both cut formats: ACI number -> RGB. The DXF layer carries the ACI number
+# and the same RGB as its true colour; the SVG strokes use that RGB. ACI 1-6 are AutoCAD's standard
+# colours; ACI 7 ("black/white") is drawn black, as on a white sheet.
+ACI_RGB = {1: (255, 0, 0), 2: (255, 255, 0), 3: (0, 255, 0), 4: (0, 255, 255), 5: (0, 0, 255), 6: (255, 0, 255),
            7: (0, 0, 0)}
+
+
+def operation_rgb(aci: int) -> tuple[int, int, int]:
+    """RGB of an operation colour; an ACI number outside the table is refused."""
+    if aci not in ACI_RGB:
+        raise ValueError(f"colour {aci}: not in the cut-file colour table ({', '.join(map(str, ACI_RGB))})")
+    return ACI_RGB[aci]
 
 
 def ring_vertices_mm(ring, arcs: bool = True) -> list[tuple[float, float, float]]:
@@ -51,7 +62,7 @@ def dxf_bytes(ops_mm: dict, colours: dict, title: str = "") -> bytes:
     for op, colour in colours.items():
         if colour == 0:
             raise ValueError(f"operation {op}: colour 0 (BYBLOCK) is not allowed")
-        doc.layers.add(op, color=colour)
+        doc.layers.add(op, color=colour, true_color=ezdxf.colors.rgb2int(operation_rgb(colour)))
     for op, loops in ops_mm.items():
         for verts in loops:
             msp.add_lwpolyline(verts, format="xyb", close=True, dxfattribs={"layer": op, "color": 256})
@@ -78,17 +89,32 @@ def dxf_loops(data: bytes) -> dict[str, list[np.ndarray]]:
     return out
 
 
+def svg_page_mm(ops_mm: dict, width_m: float, height_m: float, margin_mm: float = SVG_PAGE_MARGIN_MM):
+    """(x0, y0, x1, y1) in file mm (y up): the panel and every cut (arcs included), plus the margin."""
+    loops = [flatten(v) for vs in ops_mm.values() for v in vs if len(v) >= 2]
+    lo = np.min([l.min(0) for l in loops], axis=0) if loops else np.zeros(2)
+    hi = np.max([l.max(0) for l in loops], axis=0) if loops else np.zeros(2)
+    x0, y0 = min(0.0, lo[0]) - margin_mm, min(0.0, lo[1]) - margin_mm
+    x1, y1 = max(width_m * MM, hi[0]) + margin_mm, max(height_m * MM, hi[1]) + margin_mm
+    return float(x0), float(y0), float(x1), float(y1)
+
+
 def svg_text(ops_mm: dict, colours: dict, width_m: float, height_m: float, title: str = "") -> str:
-    """SVG in mm (width/height in mm, mm viewBox), no fill, hairline strokes in the operation colour."""
-    W, H = width_m * MM, height_m * MM
+    """SVG in mm (width/height in mm, mm viewBox), no fill, hairline strokes in the operation colour.
+
+    Coordinates are the DXF's (panel corner at 0, 0; y flipped about the panel's top edge); the
+    page encloses the panel and every cut with `SVG_PAGE_MARGIN_MM` to spare, so a driver that
+    clips to the page loses nothing."""
+    H = height_m * MM
+    x0, y0, x1, y1 = svg_page_mm(ops_mm, width_m, height_m)
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
-        f'<svg xmlns="http://www.w3.org/2000/svg" version="1.1" width="{W:.3f}mm" height="{H:.3f}mm" '
-        f'viewBox="0 0 {W:.3f} {H:.3f}">',
+        f'<svg xmlns="http://www.w3.org/2000/svg" version="1.1" width="{x1 - x0:.3f}mm" height="{y1 - y0:.3f}mm" '
+        f'viewBox="{x0:.3f} {H - y1:.3f} {x1 - x0:.3f} {y1 - y0:.3f}">',
         f"<title>{_xml(title)}</title>",
     ]
     for op, loops in ops_mm.items():
-        r, g, b = ACI_RGB.get(colours[op], (0, 0, 0))
+        r, g, b = operation_rgb(colours[op])
         lines.append(f'<g id="{op}" fill="none" stroke="rgb({r},{g},{b})" stroke-width="0.01">')
         for verts in loops:
             d = [f"M {verts[0][0]:.4f} {H - verts[0][1]:.4f}"]
@@ -172,14 +198,14 @@ def preview_png(dxf: bytes, title: str, px_per_mm: float = 4.0) -> bytes:
     draw = ImageDraw.Draw(img)
     for layer, pts in loops:
         xy = [((x - x0) * px_per_mm, top + (y1 - y) * px_per_mm) for x, y in pts]
-        draw.line(xy, fill=ACI_RGB.get(colours.get(layer, 7), (0, 0, 0)), width=1)
+        draw.line(xy, fill=operation_rgb(colours.get(layer, 7)), width=1)
     draw.text((4, 4), f"{title}   ({x1 - x0 - 4:.0f} x {y1 - y0 - 4:.0f} mm, grid 10 mm)", fill=(0, 0, 0))
     for k in range(int((x1 - x0) // 10) + 1):  # 10 mm ticks along the bottom edge
         x = k * 10 * px_per_mm
         draw.line([(x, top + h), (x, top + h + (6 if k % 5 == 0 else 3))], fill=(90, 90, 90))
     for k, (name, aci) in enumerate(colours.items()):
         y = top + h + 8 + 14 * k
-        draw.line([(6, y + 6), (30, y + 6)], fill=ACI_RGB.get(aci, (0, 0, 0)), width=2)
+        draw.line([(6, y + 6), (30, y + 6)], fill=operation_rgb(aci), width=2)
         draw.text((36, y), f"{name} (colour {aci})", fill=(0, 0, 0))
     out = io.BytesIO()
     img.save(out, format="PNG", optimize=False)
@@ -187,4 +213,4 @@ def preview_png(dxf: bytes, title: str, px_per_mm: float = 4.0) -> bytes:
 
 
 __all__ = ["dxf_bytes", "read_dxf", "dxf_loops", "svg_text", "preview_png", "ring_vertices_mm", "ops_vertices_mm",
-           "iter_lwpolylines", "layer_colours", "ACI_RGB"]
+           "iter_lwpolylines", "layer_colours", "ACI_RGB", "operation_rgb", "svg_page_mm", "SVG_PAGE_MARGIN_MM"]

@@ -19,19 +19,19 @@ from laminate.errors import InputError
 from laminate.mass import FEMUR_PLATE_Z_M
 from laminate.parts import LegParts, layer_offsets
 
+from .holes import hole_d
+
 PLA_DENSITY_KG_M3 = 1240.0
 
 
 @dataclass(frozen=True)
 class PrintConfig:
+    """Printed-part dimensions; every hole diameter comes from fabrication.holes.HOLE_TABLE."""
+
     wall_m: float = 2.0e-3
     plate_m: float = 2.5e-3  # bracket base and adapter disc thickness
-    pilot_hole_d_m: float = 1.8e-3  # M2 self-tapping into PLA
-    clearance_hole_d_m: float = 2.2e-3
     knee_horn_pcd_m: float = 8e-3  # two screws at ±4 mm (check your horn)
-    knee_horn_centre_d_m: float = 2.7e-3
     knee_adapter_radius_m: float = 5.5e-3
-    knee_shaft_clearance_d_m: float = 12e-3
     sole_radius_m: float = 4e-3
     sleeve_depth_m: float = 9e-3
     fit_clearance_m: float = 0.15e-3
@@ -44,6 +44,7 @@ class PrintedPart:
     description: str
     mesh: object  # trimesh.Trimesh in mm, laid out for printing
     per_leg: int = 1
+    holes: tuple = ()  # ((what, HOLE_TABLE key, count), ...)
 
     @property
     def volume_m3(self) -> float:
@@ -130,7 +131,8 @@ def hip_adapter(lp: LegParts, cfg: PrintConfig):
     for h in femur.holes:
         if h.name.startswith("hip_"):
             c = np.array([h.center[0], h.center[1], z0 - 1e-3])
-            solid = solid - _cyl(c, [0, 0, 1], h.diameter_m / 2, cfg.plate_m + 3e-3, 24, centred=False)
+            d = hole_d("m2_clearance" if h.name.startswith("hip_horn") else "horn_centre_clearance")
+            solid = solid - _cyl(c, [0, 0, 1], d / 2, cfg.plate_m + 3e-3, 24, centred=False)
     return solid
 
 
@@ -164,13 +166,13 @@ def knee_bracket(lp: LegParts, cfg: PrintConfig):
     solid = fin + base
     for h in femur.holes:
         if h.name.startswith("knee_bracket"):
-            solid = solid - _cyl([h.center[0], h.center[1], z_base - 1e-3], z_hat, cfg.pilot_hole_d_m / 2,
+            solid = solid - _cyl([h.center[0], h.center[1], z_base - 1e-3], z_hat, hole_d("m2_self_tap") / 2,
                                  cfg.plate_m + 2e-3, 24, centred=False)
-    solid = solid - _cyl([0, 0, z_base - 1e-3], z_hat, cfg.knee_shaft_clearance_d_m / 2, cfg.plate_m + 2e-3,
+    solid = solid - _cyl([0, 0, z_base - 1e-3], z_hat, hole_d("shaft_clearance") / 2, cfg.plate_m + 2e-3,
                          cfg.segments, centred=False)
     for u in holes_u:
         c = a3 + t * (u - u_a) + n * s0 + z_hat * (w / 2)
-        solid = solid - _cyl(c, n, cfg.pilot_hole_d_m / 2, 4 * (cfg.wall_m + 1e-3), 24)
+        solid = solid - _cyl(c, n, hole_d("m2_self_tap") / 2, 4 * (cfg.wall_m + 1e-3), 24)
     return solid
 
 
@@ -197,11 +199,12 @@ def knee_horn_adapter(lp: LegParts, cfg: PrintConfig):
     solid = disc + fin + neck
     for k in (-1, 1):
         c = np.array([0, 0, z0 - 1e-3]) + k * (cfg.knee_horn_pcd_m / 2) * np.cross(z_hat, t)
-        solid = solid - _cyl(c, z_hat, cfg.clearance_hole_d_m / 2, z1 - z0 + 2e-3, 24, centred=False)
-    solid = solid - _cyl([0, 0, z0 - 1e-3], z_hat, cfg.knee_horn_centre_d_m / 2, z1 - z0 + 2e-3, 24, centred=False)
+        solid = solid - _cyl(c, z_hat, hole_d("m2_clearance") / 2, z1 - z0 + 2e-3, 24, centred=False)
+    solid = solid - _cyl([0, 0, z0 - 1e-3], z_hat, hole_d("horn_centre_clearance") / 2, z1 - z0 + 2e-3, 24,
+                         centred=False)
     for u in holes_u:
         c = a3 + t * (u_a - u) + n * s0 + z_hat * (w / 2)
-        solid = solid - _cyl(c, n, cfg.pilot_hole_d_m / 2, 4 * (cfg.wall_m + 1e-3), 24)
+        solid = solid - _cyl(c, n, hole_d("m2_self_tap") / 2, 4 * (cfg.wall_m + 1e-3), 24)
     # keep the series spring's flexible stretch free: nothing of the adapter within it
     s_start = u_a - dict(springs.joints)["series_start"][0]
     if r0 < s_start + 0.5e-3:
@@ -234,7 +237,7 @@ def foot_cap(lp: LegParts, cfg: PrintConfig):
     hc = _point_at(fourbar, seg, hole.center[0]) + z_hat * (w / 2)
     if hole.center[0] < u_end - d + 1.5e-3:
         raise InputError("foot cap: the screw hole lies outside the cap's sleeve")
-    solid = solid - _cyl(hc, n, cfg.pilot_hole_d_m / 2, 4 * (s_hi - s_lo + 2 * wl), 24)
+    solid = solid - _cyl(hc, n, hole_d("m2_self_tap") / 2, 4 * (s_hi - s_lo + 2 * wl), 24)
     return solid
 
 
@@ -242,13 +245,22 @@ def printed_parts(lp: LegParts, cfg: PrintConfig = PrintConfig()) -> tuple[Print
     """The printed parts one leg needs (meshes in mm, placed for printing)."""
     return (
         PrintedPart("hip_adapter", "hip servo horn to femur plate adapter (4 x M2 through the femur)",
-                    _mesh(hip_adapter(lp, cfg), "hip_adapter")),
+                    _mesh(hip_adapter(lp, cfg), "hip_adapter"),
+                    holes=(("horn screws through femur and adapter", "m2_clearance", 4),
+                           ("horn centre", "horn_centre_clearance", 1))),
         PrintedPart("knee_bracket", "knee servo bracket on the femur; clamps the ground link (2 x M2)",
-                    _mesh(knee_bracket(lp, cfg), "knee_bracket", flip=True)),
+                    _mesh(knee_bracket(lp, cfg), "knee_bracket", flip=True),
+                    holes=(("femur screws (through the femur into the bracket)", "m2_self_tap", 2),
+                           ("ground-link screws (through the link into the fin)", "m2_self_tap", 2),
+                           ("knee servo output", "shaft_clearance", 1))),
         PrintedPart("knee_horn_adapter", "knee servo horn to input link adapter (2 x M2 into the horn, 2 x M2 through the link)",
-                    _mesh(knee_horn_adapter(lp, cfg), "knee_horn_adapter", flip=True)),
+                    _mesh(knee_horn_adapter(lp, cfg), "knee_horn_adapter", flip=True),
+                    holes=(("horn screws (through the adapter into the horn)", "m2_clearance", 2),
+                           ("horn centre", "horn_centre_clearance", 1),
+                           ("input-link screws (through the link into the fin)", "m2_self_tap", 2))),
         PrintedPart("foot", "foot cap on the coupler-foot strip (1 x M2); friction tape on the sole",
-                    _mesh(foot_cap(lp, cfg), "foot")),
+                    _mesh(foot_cap(lp, cfg), "foot"),
+                    holes=(("foot screw (through the strip into the cap)", "m2_self_tap", 1),)),
     )
 
 

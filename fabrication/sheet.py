@@ -100,6 +100,11 @@ class Layout:
     def panel_size_m(self) -> tuple[float, float]:
         return self.nest.panel_width_m, self.nest.panel_height_m
 
+    @property
+    def jig_size_m(self) -> tuple[float, float]:
+        """The jig plate (jig.dxf) is the panel's size: its dowels stand at the panel's pins."""
+        return self.panel_size_m
+
     def sheet(self, name: str) -> SheetLayer:
         return next(s for s in self.sheets if s.name == name)
 

@@ -121,6 +121,7 @@ class LegRecord:
     design: Design
     shape: Shape | None
     cost: float | None = None
+    stack: str | None = None  # name of the layer stack the shape was solved for (None: the paper's)
 
 
 def read_csv(path: str | Path, require_shape: bool = True) -> list[LegRecord]:
@@ -136,11 +137,11 @@ def read_csv(path: str | Path, require_shape: bool = True) -> list[LegRecord]:
 def parse_csv(text: str, source: str = "csv", require_shape: bool = True) -> list[LegRecord]:
     reader = csv.DictReader(io.StringIO(text))
     columns = [c.strip() for c in (reader.fieldnames or [])]
-    allowed = set(DESIGN_FIELDS) | set(SHAPE_FIELDS) | {"cost", ""}
+    allowed = set(DESIGN_FIELDS) | set(SHAPE_FIELDS) | {"cost", "stack", ""}
     unknown = [c for c in columns if c not in allowed]
     if unknown:
         raise InputError(f"{source}: unknown column(s) {', '.join(unknown)}; allowed: "
-                         f"{', '.join(DESIGN_FIELDS + SHAPE_FIELDS)}, cost")
+                         f"{', '.join(DESIGN_FIELDS + SHAPE_FIELDS)}, cost, stack")
     needed = DESIGN_FIELDS + (SHAPE_FIELDS if require_shape else ())
     missing = [c for c in needed if c not in columns]
     if missing:
@@ -165,21 +166,26 @@ def parse_csv(text: str, source: str = "csv", require_shape: bool = True) -> lis
             raise InputError(msg if msg.startswith(source) else f"{source} line {i}: {msg}") from None
         cost = row.get("cost")
         cost = float(cost) if cost not in (None, "") else None
-        records.append(LegRecord(design, shape, cost))
+        stack = (row.get("stack") or "").strip() or None
+        records.append(LegRecord(design, shape, cost, stack))
     if not records:
         raise InputError(f"{source}: no rows")
     return records
 
 
 def format_csv(records: Iterable[LegRecord]) -> str:
+    """CSV with the reference columns; a `stack` column only when some shape was solved for another stack."""
+    records = list(records)
+    with_stack = any(r.stack is not None for r in records)
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
-    w.writerow(DESIGN_FIELDS + SHAPE_FIELDS + ("cost",))
+    w.writerow(DESIGN_FIELDS + SHAPE_FIELDS + ("cost",) + (("stack",) if with_stack else ()))
     for r in records:
         shape = astuple(r.shape) if r.shape is not None else ("",) * 8
         w.writerow([repr(float(v)) for v in astuple(r.design)]
                    + [repr(float(v)) if v != "" else "" for v in shape]
-                   + ["" if r.cost is None else repr(float(r.cost))])
+                   + ["" if r.cost is None else repr(float(r.cost))]
+                   + ([r.stack or ""] if with_stack else []))
     return out.getvalue()
 
 

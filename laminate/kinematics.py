@@ -91,7 +91,7 @@ def solve_batch(design: np.ndarray, shapes: np.ndarray, constants: LegConstants 
     closes = ok_main.all(axis=1)
 
     k_ss = torsion_stiffness(l_ss[:, 0], c.spring_width_m, c.t_thick_m, c.youngs_modulus_pa, c.prbm_gamma, c.prbm_k_theta)
-    k_ps = torsion_stiffness(l_ps[:, 0], c.spring_width_m, c.t_thin_m, c.youngs_modulus_pa, c.prbm_gamma, c.prbm_k_theta)
+    k_ps = torsion_stiffness(l_ps[:, 0], c.spring_width_m, c.t_thin_m, c.thin_youngs_modulus_pa, c.prbm_gamma, c.prbm_k_theta)
     pts = {"a": a, "f": f, "j": j, "b": b, "c": cpt, "d": d, "e": e}
 
     if has_ps:

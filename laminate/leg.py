@@ -94,6 +94,7 @@ class Leg:
                 "parallel": self.effective_parallel_stiffness if self.has_parallel_spring else 0.0,
                 "series": self.series_spring_stiffness,
             },
+            "stack": self.constants.stack.name,  # the layer stack the springs were computed for
         }
 
 
@@ -127,4 +128,46 @@ def evaluate(design: Design, shape: Shape, constants: LegConstants = DEFAULT_CON
     )
 
 
-__all__ = ["Leg", "ConstraintCheck", "evaluate", "LINKS"]
+
+
+def restacked(leg: Leg, stack) -> Leg:
+    """The same design and shape evaluated with another layer stack (what cutting it from that stack gives)."""
+    return evaluate(leg.design, leg.shape, leg.constants.with_stack(stack))
+
+
+def stack_mismatch(leg: Leg, stack) -> str | None:
+    """None when `leg` was solved for `stack`; otherwise one line with the stiffness each spring would get."""
+    if stack == leg.constants.stack:
+        return None
+    other = restacked(leg, stack)
+    d = leg.design
+
+    def spring(label, got, want):
+        return f"{label} {got:.3f} N·m/rad instead of {want:g} ({(got / want - 1) * 100:+.0f} %)"
+
+    springs = []
+    if leg.has_parallel_spring:
+        springs.append(spring("parallel spring k_p", other.effective_parallel_stiffness, d.parallel_stiffness)
+                       if other.closes else "the parallel spring's four-bar would not close")
+    springs.append(spring("series spring k_s", other.series_spring_stiffness, d.series_stiffness))
+    return (f"the leg was solved for {leg.constants.stack.describe()}; cut from {stack.describe()} its "
+            + " and ".join(springs) + f": solve it again for stack '{stack.name}' or cut it from '{leg.constants.stack.name}'")
+
+
+def evaluate_record(record, stack) -> Leg:
+    """A designs-file row's leg for `stack`, refusing (InputError) a row whose shape was solved for another.
+
+    A row without a `stack` column was solved for the paper's stack (the shipped space's)."""
+    from .errors import InputError
+    from .materials import DEFAULT_STACK, STACKS
+
+    recorded = record.stack or DEFAULT_STACK
+    if recorded == stack.name:
+        return evaluate(record.design, record.shape, DEFAULT_CONSTANTS.with_stack(stack))
+    if recorded not in STACKS:
+        raise InputError(f"stack: the row was solved for stack '{recorded}', not built in; give its file with --stack")
+    leg = evaluate(record.design, record.shape, DEFAULT_CONSTANTS.with_stack(STACKS[recorded]()))
+    raise InputError(f"stack: {stack_mismatch(leg, stack)}")
+
+
+__all__ = ["Leg", "ConstraintCheck", "evaluate", "LINKS", "restacked", "stack_mismatch", "evaluate_record"]

@@ -30,9 +30,9 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from .materials import LayerStack, paper_stack
+from .materials import DEFAULT_CONSTANTS, LayerStack
 
-SPRING_WIDTH_M = 15e-3
+SPRING_WIDTH_M = DEFAULT_CONSTANTS.spring_width_m
 LAMINATE_MID_PLANE_Z_M = SPRING_WIDTH_M / 2
 FEMUR_PLATE_OFFSET_M = 15.65e-3  # femur plate mid-plane from the leg's mid-plane (platform.md)
 KNEE_SERVO_OFFSET_M = 28e-3  # knee servo centre from the leg's mid-plane (platform.md)
@@ -139,12 +139,12 @@ def combine(slabs) -> MassProperties:
 def leg_mass_properties(leg, stack: LayerStack | None = None, config=None) -> dict[str, MassProperties]:
     """Mass properties of each part of a leg, keyed by link name ("a-f", ..., "b-e") and "femur".
 
-    Positions at keyframe 0 in the leg frame (module docstring). The parallel-spring parts
+    Positions at keyframe 0 in the leg frame (module docstring); layers and densities of the
+    stack the leg was solved for (`stack`, when given, must be that one). The parallel-spring parts
     ("f-g", "g-h", "a-h") appear only when the leg has a parallel spring.
     """
     from .parts import PartsConfig, leg_parts  # parts imports mass constants
 
-    stack = stack if stack is not None else paper_stack()
     parts = leg_parts(leg, stack, config if config is not None else PartsConfig())
     return {name: combine(slabs) for name, slabs in parts.bodies().items()}
 

@@ -38,7 +38,8 @@ from shapely.geometry.base import BaseGeometry
 from .errors import InputError
 from .layers import Laminate
 from .mass import FEMUR_PLATE_Z_M, Slab
-from .materials import ADHESIVE, Layer, LayerStack, paper_stack
+from .leg import stack_mismatch
+from .materials import ADHESIVE, Layer, LayerStack
 
 STIFFENER_BOND = "adhesive_stiffener"
 RIGID, CORE, FLEX_THIN, FLEX_THICK = "rigid", "core", "flex_thin", "flex_thick"
@@ -78,9 +79,10 @@ class PartsConfig:
 
 def fab_layers(stack: LayerStack) -> tuple[Layer, ...]:
     """Fabricated layers bottom to top: the core, a bonding film, then the stiffener sheet."""
-    bond_t = min(l.thickness_m for l in stack.core if l.material.role == "adhesive") if any(
-        l.material.role == "adhesive" for l in stack.core) else 0.015e-3
-    return stack.core + (Layer(STIFFENER_BOND, ADHESIVE, bond_t), stack.stiffener)
+    films = [l for l in stack.core if l.material.role == "adhesive"]
+    bond = (Layer(STIFFENER_BOND, films[0].material, min(l.thickness_m for l in films), films[0].stock) if films
+            else Layer(STIFFENER_BOND, ADHESIVE, 0.015e-3))
+    return stack.core + (bond, stack.stiffener)
 
 
 def layer_offsets(stack: LayerStack) -> dict[str, tuple[float, float]]:
@@ -473,8 +475,12 @@ def _femur(leg, stack: LayerStack, cfg: PartsConfig) -> Part:
 
 
 def leg_parts(leg, stack: LayerStack | None = None, config: PartsConfig | None = None) -> LegParts:
-    """Every laminate part of one leg (flat patterns in part-local coordinates, SI)."""
-    stack = stack if stack is not None else paper_stack()
+    """Every laminate part of one leg (flat patterns in part-local coordinates, SI), cut from the
+    stack the leg was solved for (another `stack` is refused with the stiffness its springs would get)."""
+    stack = stack if stack is not None else leg.constants.stack
+    mismatch = stack_mismatch(leg, stack)
+    if mismatch is not None:
+        raise InputError(f"stack: {mismatch}")
     cfg = config if config is not None else PartsConfig()
     if not leg.closes:
         raise InputError("leg: the linkage does not close at every keyframe; nothing to fabricate")

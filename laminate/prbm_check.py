@@ -1,9 +1,19 @@
 """PRBM check of a leg's flexible links (and hinges) before anything is cut.
 
 For each flexible link: its PRBM torsion stiffness k = γ·K_Θ·E·I/l, the worst torque T it
-carries over the stroke (parallel spring: the largest PRBM joint torque |τ_h|; series spring:
-the torque the knee servo can push through it), the pseudo-rigid angle Θ = T/k, the root
-bending moment and stress, and the safety factor against the layer's flexural strength.
+carries, the pseudo-rigid angle Θ = T/k, the root bending moment and stress, and the safety
+factor against the layer's flexural strength, per load case:
+
+* parallel spring: the largest PRBM joint torque |τ_h| over the stroke (the knee sets its
+  deflection through the rigid coupler f-g, so this is the load it sees walking);
+* series spring, the case that counts: the peak spring moment from simulation (`loads`, the
+  loads.json of `legs sim loads`) or, without one, the walking-load estimate
+  T = c_trot·m_robot·g·r_max: a trotting leg's peak foot force (duty factor 0.5, half-sine force
+  profile: π/4 of the robot's weight) times the largest knee-to-foot lever |de/dθ| of the stroke;
+* series spring, for information only (never a flag): the servo's stall torque through the
+  spring, what a blocked foot could put on it.
+
+A flag names its load case and what would fix it (a thicker or wider spring at the same k).
 
 Root moment: the load is a force F perpendicular to the pseudo-rigid link, applied at r_F
 from the PRBM pivot (r_F = γ·l plus any rigid extension beyond the flexible end; for the
@@ -23,10 +33,12 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .errors import InputError
-from .materials import LayerStack, paper_stack
+from .materials import LayerStack
 from .prbm import root_bending_stress, torsion_stiffness
 
 SERVO_MAX_TORQUE_NM = 0.577189  # platform.md: identified max output torque of the XC330-T181-T
+GRAVITY_M_S2 = 9.81
+LOADS_FORMAT = "legs-flexure-loads/1"  # what `legs sim loads` writes (simulate/loads.py)
 
 
 @dataclass(frozen=True)
@@ -36,6 +48,8 @@ class PrbmLimits:
     max_parallel_joint_torque_nm: float = 0.1  # the paper's flexure-yield constraint
     servo_torque_nm: float = SERVO_MAX_TORQUE_NM
     hinge_strain_limit: float = 0.03  # polyester bending strain at the fold
+    robot_mass_kg: float = 0.5  # platform.md: 0.45 to 0.5 kg with legs (the heavier end)
+    trot_peak_force_factor: float = math.pi / 4  # peak foot force / robot weight in a trot (docstring)
 
     def __post_init__(self):
         for name, v in asdict(self).items():
@@ -61,6 +75,8 @@ class FlexureCheck:
     flexural_strength_pa: float
     safety_factor: float
     flags: tuple = ()
+    counts: bool = True  # False: reported for information (the stall case), never a flag
+    fixes: tuple = ()  # what would clear the flags
 
     @property
     def ok(self) -> bool:
@@ -92,6 +108,14 @@ class PrbmReport:
     def ok(self) -> bool:
         return all(f.ok for f in self.flexures) and all(h.ok for h in self.hinges)
 
+    def flag_lines(self) -> list[str]:
+        """One line per flag: which link, which load case, what is wrong and what would fix it."""
+        out = [f"{f.name} ({f.load_case}): " + "; ".join(f.flags) + (f"; fix: {' or '.join(f.fixes)}" if f.fixes else "")
+               for f in self.flexures if f.flags]
+        out += [f"hinge {h.part} {h.joint}: " + "; ".join(h.flags) + "; fix: a longer hinge gap (lower "
+                "hinge_strain_limit) or a thinner polyester" for h in self.hinges if h.flags]
+        return out
+
     def to_json(self) -> dict:
         return {
             "ok": self.ok,
@@ -103,12 +127,12 @@ class PrbmReport:
     def table(self) -> str:
         """Plain-text report, one line per flexible link and hinge, flags spelled out."""
         rows = [f"{'flexible link':16} {'l mm':>6} {'t mm':>5} {'k Nm/rad':>9} {'T Nm':>7} {'Θ deg':>6} "
-                f"{'σ MPa':>7} {'SF':>5}  status"]
+                f"{'σ MPa':>7} {'SF':>5}  status  load case"]
         for f in self.flexures:
+            status = "info" if not f.counts else "ok" if f.ok else "FLAG"
             rows.append(f"{f.name:16} {f.length_m * 1e3:6.2f} {f.thickness_m * 1e3:5.2f} {f.stiffness_nm_per_rad:9.4f} "
                         f"{f.worst_torque_nm:7.4f} {math.degrees(f.pseudo_rigid_angle_rad):6.1f} "
-                        f"{f.root_stress_pa / 1e6:7.1f} {f.safety_factor:5.2f}  "
-                        f"{'ok' if f.ok else 'FLAG: ' + '; '.join(f.flags)}")
+                        f"{f.root_stress_pa / 1e6:7.1f} {f.safety_factor:5.2f}  {status:6}  {f.load_case}")
         if self.hinges:
             rows.append("")
             rows.append(f"{'hinge':16} {'fold deg':>13} {'free mm':>8} {'strain %':>9}  status")
@@ -116,7 +140,9 @@ class PrbmReport:
                 rows.append(f"{h.part + ' ' + h.joint:16} {math.degrees(h.fold_min_rad):6.1f}..{math.degrees(h.fold_max_rad):5.1f} "
                             f"{h.free_length_m * 1e3:8.2f} {h.strain * 100:9.2f}  {'ok' if h.ok else 'FLAG: ' + '; '.join(h.flags)}")
         rows.append("")
-        rows.append("all within limits" if self.ok else "FLAGGED: see the lines above")
+        rows.append(f"required safety factor {self.limits.min_safety_factor:g} against the flexural strength on the "
+                    "load cases that count; 'info' rows are reported, never flagged")
+        rows += ["FLAG " + line for line in self.flag_lines()] or ["all within limits"]
         return "\n".join(rows)
 
 
@@ -127,7 +153,7 @@ def root_moment(torque_nm, length_m, angle_rad, gamma, extension_m=0.0):
 
 
 def check_flexure(name, layer, torque_nm, load_case, length_m, width_m, limits: PrbmLimits, gamma, k_theta,
-                  extension_m=0.0, extra_flags=()) -> FlexureCheck:
+                  extension_m=0.0, extra_flags=(), counts: bool = True) -> FlexureCheck:
     E = layer.material.youngs_modulus_pa
     t = layer.thickness_m
     k = float(torsion_stiffness(length_m, width_m, t, E, gamma, k_theta))
@@ -136,20 +162,61 @@ def check_flexure(name, layer, torque_nm, load_case, length_m, width_m, limits: 
     sigma = float(root_bending_stress(m, width_m, t))
     strength = layer.material.flexural_strength_pa
     sf = strength / sigma if sigma > 0 else math.inf
-    flags = list(extra_flags)
+    flags, fixes = list(extra_flags), []
     if sf < limits.min_safety_factor:
         flags.append(f"safety factor {sf:.2f} < {limits.min_safety_factor:g}")
+        need = limits.min_safety_factor / sf  # σ = 6M/(w·t²): thickness by its square root, width linearly
+        t_new = t * math.sqrt(need)
+        fixes.append(f"a {layer.name} layer >= {t_new * 1e3:.2f} mm thick (l >= {length_m * (t_new / t) ** 3 * 1e3:.1f} mm "
+                     "keeps k)")
+        fixes.append(f"a spring >= {width_m * need * 1e3:.1f} mm wide (l >= {length_m * need * 1e3:.1f} mm keeps k)")
     if theta > limits.max_pseudo_rigid_angle_rad:
         flags.append(f"pseudo-rigid angle {math.degrees(theta):.0f}° > {math.degrees(limits.max_pseudo_rigid_angle_rad):.0f}° "
                      "(PRBM no longer accurate)")
+        fixes.append(f"a stiffer spring (k >= {abs(torque_nm) / limits.max_pseudo_rigid_angle_rad:.3f} N·m/rad)")
+    if not counts:
+        flags, fixes = [], []
     return FlexureCheck(name, layer.name, layer.material.name, float(length_m), float(width_m), float(t),
                         float(extension_m), k, float(abs(torque_nm)), load_case, float(theta), float(m), sigma,
-                        float(strength), float(sf), tuple(flags))
+                        float(strength), float(sf), tuple(flags), counts, tuple(fixes))
 
 
-def check_leg(leg, stack: LayerStack | None = None, limits: PrbmLimits = PrbmLimits(), parts=None) -> PrbmReport:
-    """PRBM check of every flexible link of `leg` (and its hinges, from `parts` or built here)."""
-    stack = stack if stack is not None else paper_stack()
+def walking_load_estimate(leg, limits: PrbmLimits) -> tuple[float, float]:
+    """(series-spring moment N·m, lever m) of the walking-load estimate (module docstring)."""
+    e = np.asarray(leg.points["e"], dtype=float)
+    lever = float(np.max(np.linalg.norm(np.gradient(e, np.asarray(leg.knee_input_rad), axis=0), axis=1)))
+    force = limits.trot_peak_force_factor * limits.robot_mass_kg * GRAVITY_M_S2
+    return force * lever, lever
+
+
+def check_loads(loads: dict, leg) -> dict:
+    """The series/parallel spring loads of a loads.json for this very leg (InputError otherwise)."""
+    if not isinstance(loads, dict) or loads.get("format") != LOADS_FORMAT:
+        raise InputError(f"--loads: not a {LOADS_FORMAT} file (write one with `legs sim loads`)")
+    for key, mine in (("design", leg.design.as_dict()), ("shape", leg.shape.as_dict())):
+        theirs = loads.get(key) or {}
+        if any(abs(float(theirs.get(k, math.nan)) - v) > 1e-9 or math.isnan(float(theirs.get(k, math.nan)))
+               for k, v in mine.items()):
+            raise InputError(f"--loads: the file's {key} is not this leg's ({', '.join(f'{v:g}' for v in mine.values())})")
+    if loads.get("stack") != leg.constants.stack.name:
+        raise InputError(f"--loads: simulated with stack '{loads.get('stack')}', this leg is "
+                         f"'{leg.constants.stack.name}'")
+    try:
+        peak = float(loads["series_spring"]["peak_moment_nm"])
+    except (KeyError, TypeError, ValueError):
+        raise InputError("--loads: series_spring.peak_moment_nm missing") from None
+    if not (math.isfinite(peak) and peak >= 0):
+        raise InputError(f"--loads: series_spring.peak_moment_nm must be a number >= 0, got {peak}")
+    return loads
+
+
+def check_leg(leg, stack: LayerStack | None = None, limits: PrbmLimits = PrbmLimits(), parts=None,
+              loads: dict | None = None) -> PrbmReport:
+    """PRBM check of every flexible link of `leg` (and its hinges, from `parts` or built here).
+
+    `loads`: a loads.json payload of this leg (`legs sim loads`); the series spring's case that
+    counts is then its simulated peak moment instead of the walking-load estimate."""
+    stack = stack if stack is not None else leg.constants.stack
     C = leg.constants
     flexures = []
     if parts is None:
@@ -171,9 +238,23 @@ def check_leg(leg, stack: LayerStack | None = None, limits: PrbmLimits = PrbmLim
         flexures.append(check_flexure("parallel_spring", stack.layer(stack.thin_spring_layer), tau,
                                       "largest PRBM joint torque over the stroke", leg.shape.l_ps,
                                       C.spring_width_m, limits, C.prbm_gamma, C.prbm_k_theta, ext, extra))
-    flexures.append(check_flexure("series_spring", stack.layer(stack.thick_spring_layer), limits.servo_torque_nm,
-                                  f"knee servo torque {limits.servo_torque_nm:g} N·m through the spring",
-                                  leg.shape.l_ss, C.spring_width_m, limits, C.prbm_gamma, C.prbm_k_theta, C.l_j_m))
+    series = stack.layer(stack.thick_spring_layer)
+    if loads is not None:
+        ep = check_loads(loads, leg)["series_spring"].get("worst_episode", {})
+        torque = float(loads["series_spring"]["peak_moment_nm"])
+        case = ("simulated walking: peak spring moment over "
+                f"{len(loads.get('episodes', [])) or 'the'} episodes (worst: {ep.get('gait_hz', '?')} Hz trot, "
+                f"{ep.get('floor', '?')} floor)")
+    else:
+        torque, lever = walking_load_estimate(leg, limits)
+        case = (f"walking estimate: {limits.trot_peak_force_factor:.3f} x {limits.robot_mass_kg:g} kg x g at the "
+                f"{lever * 1e3:.0f} mm knee-foot lever (no --loads)")
+    flexures.append(check_flexure("series_spring", series, torque, case, leg.shape.l_ss, C.spring_width_m, limits,
+                                  C.prbm_gamma, C.prbm_k_theta, C.l_j_m))
+    flexures.append(check_flexure("series_spring", series, limits.servo_torque_nm,
+                                  f"servo stall {limits.servo_torque_nm:g} N·m through the spring (information: a "
+                                  "blocked foot)", leg.shape.l_ss, C.spring_width_m, limits, C.prbm_gamma,
+                                  C.prbm_k_theta, C.l_j_m, counts=False))
     hinges = []
     if parts is not None:
         t_p = stack.layer(stack.hinge_layer).thickness_m
@@ -189,4 +270,17 @@ def check_leg(leg, stack: LayerStack | None = None, limits: PrbmLimits = PrbmLim
 
 
 __all__ = ["PrbmLimits", "FlexureCheck", "HingeCheck", "PrbmReport", "check_leg", "check_flexure", "root_moment",
-           "SERVO_MAX_TORQUE_NM"]
+           "walking_load_estimate", "check_loads", "read_loads", "SERVO_MAX_TORQUE_NM", "LOADS_FORMAT"]
+
+
+def read_loads(path) -> dict:
+    """A loads.json file as data (the check validates it against the leg)."""
+    import json
+    from pathlib import Path
+
+    try:
+        return json.loads(Path(path).read_text())
+    except OSError as e:
+        raise InputError(f"--loads: cannot read {path} ({e.strerror})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise InputError(f"--loads: {path} is not JSON ({e})") from None

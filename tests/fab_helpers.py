@@ -10,7 +10,7 @@ import numpy as np
 
 from laminate import Design, Shape, evaluate
 
-VECTORS = Path(__file__).resolve().parents[1].parent / "shared" / "reference" / "leg-test-vectors.json"
+VECTORS = Path(__file__).resolve().parent / "data" / "leg-test-vectors.json"
 KNOWN_DESIGN = Design(0.04, 0.04, 0.5, 0.1, 1.0)
 KNOWN_SHAPE = Shape(0.06039, 0.02004, 0.03461, 0.04566, 0.03782, -0.88251, 0.02719, 0.01083)
 
@@ -23,7 +23,7 @@ def known_leg():
 @functools.lru_cache(maxsize=None)
 def vector_leg(name: str):
     """A leg of the reference test vectors (`example_without_parallel_spring`, ...)."""
-    path = VECTORS if VECTORS.exists() else Path("/work/shared/reference/leg-test-vectors.json")
+    path = VECTORS
     cases = {c["name"]: c for c in json.loads(path.read_text())["cases"]}
     c = cases[name]
     return evaluate(Design(**c["design"]), Shape(**c["shape"]))

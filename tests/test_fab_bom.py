@@ -29,8 +29,8 @@ def test_sheet_quantities_are_the_panel_area():
     bom = build_bom(layout, 0.006)
     lines = {l.key: l for l in bom.lines}
     sheet = 36 * INCH * 48 * INCH
-    assert lines["fiberglass_015"].quantity == pytest.approx(W * H / sheet)
-    assert lines["fiberglass_030"].quantity == pytest.approx(W * H / sheet)
+    assert lines["fiberglass_thin"].quantity == pytest.approx(W * H / sheet)
+    assert lines["fiberglass_thick"].quantity == pytest.approx(W * H / sheet)
     assert lines["polyester"].quantity == pytest.approx(W * H / (40 * INCH * 25 * 12 * INCH))
     assert lines["adhesive"].quantity == pytest.approx(3 * W * H / (25.5 * INCH * 328 * 12 * INCH))
     assert lines["pla"].quantity == pytest.approx(0.006 * 4 / 0.75)

@@ -10,7 +10,7 @@ from shapely.geometry import LineString, Point, Polygon, box
 
 from fab_helpers import known_outputs
 from fabrication.arcs import flatten, ring_to_bulges
-from fabrication.files import iter_lwpolylines, read_dxf
+from fabrication.files import ACI_RGB, SVG_PAGE_MARGIN_MM, dxf_loops, iter_lwpolylines, read_dxf
 
 
 def _dxfs():
@@ -75,12 +75,45 @@ def test_svg_is_in_millimetres_without_fill():
     root = ET.fromstring(files["01_fiberglass_thin.svg"].data)
     assert root.get("width").endswith("mm") and root.get("height").endswith("mm")
     w, h = float(root.get("width")[:-2]), float(root.get("height")[:-2])
-    assert root.get("viewBox").split() == ["0", "0", f"{w:.3f}", f"{h:.3f}"]
-    assert [w, h] == pytest.approx(summary["panel_mm"], abs=0.5)
+    x0, y0, vw, vh = (float(v) for v in root.get("viewBox").split())
+    assert [vw, vh] == pytest.approx([w, h], abs=1e-3)  # 1 user unit = 1 mm
+    assert [w, h] == pytest.approx(np.add(summary["panel_mm"], 2 * SVG_PAGE_MARGIN_MM), abs=0.5)
     groups = root.findall("{http://www.w3.org/2000/svg}g")
     assert groups and all(g.get("fill") == "none" for g in groups)
     paths = root.findall(".//{http://www.w3.org/2000/svg}path")
     assert paths and any(" A " in p.get("d") for p in paths) and all(p.get("d").endswith("Z") for p in paths)
+
+
+def _svg_points(path_d: str) -> np.ndarray:
+    tokens = path_d.replace("Z", "").split()
+    pts, i = [], 0
+    while i < len(tokens):
+        step = {"M": 3, "L": 3, "A": 8}[tokens[i]]
+        pts.append((float(tokens[i + step - 2]), float(tokens[i + step - 1])))
+        i += step
+    return np.array(pts)
+
+
+@pytest.mark.parametrize("stem", ["01_fiberglass_thin", "07_stiffener", "release", "jig", "body_plates"])
+def test_svg_page_encloses_every_cut_and_colours_equal_the_dxf(stem):
+    """Every path end and every DXF loop (arcs flattened) lies inside the page with the margin to spare,
+    and each operation's SVG stroke is the DXF layer's true colour, which is the ACI colour's RGB."""
+    files, _ = known_outputs()
+    root = ET.fromstring(files[f"{stem}.svg"].data)
+    x0, y0, vw, vh = (float(v) for v in root.get("viewBox").split())
+    ns = "{http://www.w3.org/2000/svg}"
+    pts = np.vstack([_svg_points(p.get("d")) for p in root.iter(f"{ns}path")])
+    assert np.all(pts.min(0) >= np.array([x0, y0]) + SVG_PAGE_MARGIN_MM - 1e-3)
+    assert np.all(pts.max(0) <= np.array([x0 + vw, y0 + vh]) - SVG_PAGE_MARGIN_MM + 1e-3)
+    doc = read_dxf(files[f"{stem}.dxf"].data)
+    flat = np.vstack([l for ls in dxf_loops(files[f"{stem}.dxf"].data).values() for l in ls])
+    H = float(root.get("height")[:-2])
+    assert flat[:, 0].min() - x0 >= SVG_PAGE_MARGIN_MM - 1e-3 and x0 + vw - flat[:, 0].max() >= SVG_PAGE_MARGIN_MM - 1e-3
+    assert vh - H == pytest.approx(0.0, abs=1e-3)
+    for g in root.findall(f"{ns}g"):
+        layer = doc.layers.get(g.get("id"))
+        rgb = tuple(int(v) for v in g.get("stroke")[4:-1].split(","))
+        assert layer.rgb == rgb == ACI_RGB[layer.color]
 
 
 def test_previews_are_pngs_rendered_to_scale():

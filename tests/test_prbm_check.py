@@ -41,15 +41,17 @@ def test_limits_raise_clear_flags():
 def test_leg_report_uses_the_leg_springs():
     leg = known_leg()
     r = check_leg(leg)
-    par, ser = r.flexures
+    par, ser, stall = r.flexures
     assert par.stiffness_nm_per_rad == pytest.approx(leg.parallel_spring_stiffness, rel=1e-12)
     assert ser.stiffness_nm_per_rad == pytest.approx(leg.series_spring_stiffness, rel=1e-12)
     assert par.worst_torque_nm == pytest.approx(max(abs(leg.parallel_joint_torque)))
-    assert ser.worst_torque_nm == pytest.approx(0.577189)  # the servo's max torque through the series spring
+    assert stall.worst_torque_nm == pytest.approx(0.577189)  # the servo's max torque through the series spring
+    assert not stall.counts and stall.ok and stall.safety_factor < 1  # information, never a flag
+    assert ser.counts and "walking estimate" in ser.load_case
     assert len(r.hinges) == 6 and all(h.strain <= 0.03 + 1e-12 for h in r.hinges)
     assert "series_spring" in r.table()
     no_ps = check_leg(vector_leg("example_without_parallel_spring"))
-    assert [f.name for f in no_ps.flexures] == ["series_spring"]
+    assert [f.name for f in no_ps.flexures] == ["series_spring", "series_spring"]
 
 
 def test_prbm_command_json_and_csv_row(tmp_path, capsys):
@@ -58,7 +60,7 @@ def test_prbm_command_json_and_csv_row(tmp_path, capsys):
     assert main(["prbm", "--designs", str(csv_path), "--row", "0", "--json", "--servo-torque", "0.2"]) == 0
     out = json.loads(capsys.readouterr().out)
     names = [f["name"] for f in out["flexures"]]
-    assert names == ["parallel_spring", "series_spring"]
-    assert out["flexures"][1]["worst_torque_nm"] == pytest.approx(0.2)
+    assert names == ["parallel_spring", "series_spring", "series_spring"]
+    assert out["flexures"][2]["worst_torque_nm"] == pytest.approx(0.2)  # the stall case
     assert main(["prbm", "--designs", str(csv_path), "--row", "0", "--min-safety", "0"]) == 2
     assert "min_safety_factor must be a positive number" in capsys.readouterr().err
