@@ -170,6 +170,8 @@ def build_contract(ck: dict) -> dict:
         contract["physics"] = {"timestep_s": env.get("physics_dt_s"),
                                "substeps": int(round(1.0 / (env["control_rate_hz"] * env["physics_dt_s"]))),
                                "model": "the MJCF of `legs sim export` for the design (same names)"}
+        from simulate.observation import quadruped_conventions
+        contract["conventions"] = quadruped_conventions()
         contract["usage"] = ("obs = clip((x - offset - per_env_offset) * scale, -clip, clip) per observation term in "
                              "order; action = policy(obs) in [-1, 1]; ctrl[actuator] = action.scale * a + q_offset; "
                              "then physics.substeps MuJoCo steps; repeat at control_rate_hz")

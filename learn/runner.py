@@ -170,7 +170,8 @@ def walk(model, folder: str | Path, design, command, duration_s: float = 2.0, on
     """Drive the robot from standing with a fixed command; the issue's walking check.
 
     Returns the mean body-frame forward velocity and yaw rate over the last second (or the last half
-    when shorter), the largest body tilt from upright, and whether it tipped (tilt above 60 degrees).
+    when shorter), the largest body tilt from upright, and whether it tipped (tilt above 60 degrees):
+    the contract's conventions.walk_check (older contracts: these values).
     `on_step(data, step)` is called after every policy step (viewers, video); `data` may be given
     (e.g. the one a viewer shows); `sensor_latency_s` overrides the contract's sensor delay.
     """
@@ -192,7 +193,9 @@ def walk(model, folder: str | Path, design, command, duration_s: float = 2.0, on
         tilt[k] = float(np.arccos(np.clip(-g_body[2], -1.0, 1.0)))
         if on_step is not None:
             on_step(data, k)
-    tail = slice(steps - max(1, min(steps // 2, int(round(runner.contract["control_rate_hz"])))), steps)
+    check = runner.contract.get("conventions", {}).get("walk_check", {})
+    rate = runner.contract["control_rate_hz"]
+    tail = slice(steps - max(1, min(steps // 2, int(round(check.get("averaging_s", 1.0) * rate)))), steps)
     return {"command": [float(c) for c in command], "mean_vx_mps": float(vx[tail].mean()),
             "mean_wz_rad_s": float(wz[tail].mean()), "max_tilt_rad": float(tilt.max()),
-            "tipped": bool(tilt.max() > np.deg2rad(60.0)), "steps": steps}
+            "tipped": bool(tilt.max() > check.get("tip_threshold_rad", np.deg2rad(60.0))), "steps": steps}

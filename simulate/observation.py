@@ -259,3 +259,72 @@ def rotate_into_body(quat_wxyz: np.ndarray, v_world: np.ndarray) -> np.ndarray:
     return np.stack([r00 * vx + r10 * vy + r20 * vz,
                      r01 * vx + r11 * vy + r21 * vz,
                      r02 * vx + r12 * vy + r22 * vz], axis=-1)
+
+
+# -- the policy contract's conventions and observations built from a contract -------------------------
+CONVENTIONS_VERSION = 1
+TIP_THRESHOLD_RAD = math.radians(60.0)
+
+
+def quadruped_conventions() -> dict:
+    """What a runner needs besides the numbers of a trained run, stated once (exported into contract.json).
+
+    The simulator (simulate.env), the plain-MuJoCo runner (learn.runner) and the robot runtime
+    (robot.loop) follow these; older contracts without this block mean the same."""
+    return {
+        "version": CONVENTIONS_VERSION,
+        "initial_state": {"keyframe": "home", "pose": "standing: hips 0, knees input_range/2, loops closed, at rest",
+                          "last_action": [0.0] * 8,
+                          "robot": "ramp from the present pose to the standing pose (soft start), then zero last "
+                                   "action and the command from the first policy step"},
+        "floor": {"walk_check": "flat plane (no roughness, no tilt), default friction, no noise, no randomisation",
+                  "training": "height field, friction, tilt and roughness randomised per episode"},
+        "latency_history": "before it has history, every slot of the latency buffer holds the first sensed frame "
+                           "(the start pose, at rest, zero velocities)",
+        "sensing": "sensed terms are read at the end of each policy step, from the state after its physics steps "
+                   "(the robot: the newest bus readings at the start of a tick)",
+        "command_frame": {"v_x": "forward velocity along the body x axis (m/s), at the body origin (IMU site)",
+                          "w_z": "yaw rate about the body z axis (rad/s), the gyro's z"},
+        "gravity": "unit gravity direction in the body frame (level: (0, 0, -1)); from a BNO055 gravity output g "
+                   "(reads +9.81 along up): -g/|g| in body axes",
+        "design_normalisation": "design term = (value - (min + max)/2) * 2/(max - min) per field, min and max of "
+                                "the training design set (design.min, design.max); a field constant over the set "
+                                "gives 0",
+        "walk_check": {"velocity": "body_velocimeter: linear velocity at the IMU site (body origin) in the body frame",
+                       "yaw_rate": "body_gyro z", "averaging_s": 1.0,
+                       "averaging": "mean over the last averaging_s of the walk (the last half when shorter)",
+                       "tilt": "angle between the body z axis and up", "tip_threshold_rad": TIP_THRESHOLD_RAD,
+                       "duration_s": 2.0, "start": "initial_state, command held constant"},
+        "robot": {"sensor_delay_s": 0.0,
+                  "note": "the runtime feeds its newest readings; its bus adds a few ms of delay of its own "
+                          "(training covered latency.trained_range_s)"},
+    }
+
+
+def gravity_direction(gravity_output: np.ndarray) -> np.ndarray:
+    """Unit gravity direction from an IMU gravity output that reads +g along up (NaN if it reads zero)."""
+    g = np.asarray(gravity_output, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return -g / np.linalg.norm(g, axis=-1, keepdims=True)
+
+
+class ContractObservation:
+    """One robot's policy input from a contract: its ObservationSpec, the design's q_offset, the last action.
+
+    `build()` takes the sensed terms in SI (joint angles, joint velocities, unit gravity direction,
+    body angular velocity) and the command [v_x, w_z]; the same ObservationSpec.build the
+    simulator uses does the scaling, offsets and clip."""
+
+    def __init__(self, contract: Mapping, design: Sequence[float]):
+        self.spec = ObservationSpec.from_dict(contract["observation"])
+        self.design = np.asarray(design, dtype=float).reshape(5)
+        names = list(contract.get("design", {}).get("names", DESIGN_VECTOR_FIELDS))
+        self.q_offset = q_offset(self.design[names.index("input_range")])
+        self.last_action = np.zeros((1, 8))
+
+    def build(self, command, joint_pos, joint_vel, gravity, angular_velocity) -> np.ndarray:
+        parts = {"command": np.reshape(command, (1, 2)), "joint_pos": np.reshape(joint_pos, (1, 8)),
+                 "joint_vel": np.reshape(joint_vel, (1, 8)), "gravity": np.reshape(gravity, (1, 3)),
+                 "angular_velocity": np.reshape(angular_velocity, (1, 3)), "last_action": self.last_action,
+                 "design": self.design[None, :]}
+        return self.spec.build(parts, {"q_offset": self.q_offset})
