@@ -6,31 +6,19 @@ import json
 import sys
 from pathlib import Path
 
-from .design import DESIGN_FIELDS
 from .errors import InputError
-
-
-def _design_args(p) -> None:
-    p.add_argument("travel_offset", metavar="TRAVEL_OFFSET", help="hip to retracted foot l_oe' (m)")
-    p.add_argument("travel_length", metavar="TRAVEL_LENGTH", help="foot stroke l_ee' (m)")
-    p.add_argument("input_range", metavar="INPUT_RANGE", help="knee rotation for the full stroke (rad)")
-    p.add_argument("parallel_stiffness", metavar="KP", help="parallel stiffness k_p (N·m/rad, 0 = none)")
-    p.add_argument("series_stiffness", metavar="KS", help="series stiffness k_s (N·m/rad)")
-
-
-def design_from_args(args):
-    from .design import Design
-
-    return Design(*(getattr(args, name) for name in DESIGN_FIELDS))
+from .resolve import add_leg_arguments
 
 
 def register(sub) -> None:
-    p = sub.add_parser("solve", help="find a leg shape for five design parameters and draw it")
-    _design_args(p)
-    p.add_argument("--seed", type=int, default=0, help="random seed of the optimiser (default 0)")
-    p.add_argument("--attempts", type=int, default=3, help="optimisations tried before giving up (default 3)")
+    p = sub.add_parser("solve", help="find a leg shape for five design parameters (or every row of a designs file)",
+                       description="Solve one leg and draw it (report, leg.png, leg.json), or with --designs FILE.csv "
+                                   "and no --row solve every row in parallel into --out SOLVED.csv.")
+    add_leg_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the report")
-    p.add_argument("--out", default=".", help="folder for leg.png and leg.json (default: current folder)")
+    p.add_argument("--out", default=None, help="one leg: folder for leg.png and leg.json (default: current "
+                   "folder); a batch (--designs without --row): the solved designs CSV to write")
+    p.add_argument("--workers", type=int, default=None, help="batch: processes (default: all cores)")
     p.set_defaults(func=cmd_solve)
 
     p = sub.add_parser("check", help="evaluate the legs of a designs CSV without optimising")
@@ -51,53 +39,63 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_span)
 
-    space = sub.add_parser("space", help="design-space tools")
-    ssub = space.add_subparsers(dest="space_command", metavar="SUBCOMMAND", parser_class=sub._parser_class)
+    from .cli import add_group
+
+    ssub = add_group(sub, "space", help="design-space tools")
     p = ssub.add_parser("plot", help="the paper's Fig. 5: 2-D histograms of a design set")
     p.add_argument("file", metavar="DESIGNS.csv")
     p.add_argument("--out", required=True, metavar="FILE.png")
     p.set_defaults(func=cmd_space_plot)
-    space.set_defaults(func=lambda args: _usage(space))
-
-
-def _usage(parser) -> int:
-    parser.print_help()
-    return 2
-
-
-def _solve_design(design, seed: int, attempts: int):
-    from .optimise import solve
-
-    if attempts < 1:
-        raise InputError(f"--attempts: must be >= 1, got {attempts}")
-    best = None
-    for k in range(attempts):
-        res = solve(design, seed=seed + k, start=best.shape if best is not None else None)
-        if best is None or res.valid or res.leg.cost < best.leg.cost:
-            best = res
-        if res.valid:
-            break
-    return best
 
 
 def cmd_solve(args) -> int:
     from .drawing import save_png
     from .fileio import atomic_write, ensure_writable_dir
     from .report import leg_report
+    from .resolve import leg_request
 
-    design = design_from_args(args)
-    out = ensure_writable_dir(args.out)
-    res = _solve_design(design, args.seed, args.attempts)
+    if args.designs is not None and args.row is None and not args.design and args.shape is None:
+        return cmd_solve_batch(args)
+    if args.workers is not None:
+        raise InputError("--workers: only for a batch solve (--designs FILE.csv without --row)")
+    request = leg_request(args)
+    out = ensure_writable_dir(args.out or ".")
+    res = request.resolve()
     leg = res.leg
-    payload = leg.to_json()
+    payload = dict(leg.to_json(), source=res.source, report=res.report)
     save_png(leg, out / "leg.png")
     atomic_write(out / "leg.json", json.dumps(payload, indent=1))
     if args.json:
         print(json.dumps(payload))
     else:
+        print(f"leg: {res.report}")
         print(leg_report(leg))
         print(f"\ndrawing: {out / 'leg.png'}")
     return 0 if leg.valid else 1
+
+
+def cmd_solve_batch(args) -> int:
+    from .batch import solve_designs
+    from .fileio import ensure_writable_file
+    from .resolve import read_designs
+
+    if args.out is None:
+        raise InputError("--out: a batch solve (--designs without --row) needs --out SOLVED.csv")
+    if args.attempts < 1:
+        raise InputError(f"--attempts: must be >= 1, got {args.attempts}")
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers: must be >= 1, got {args.workers}")
+    records = read_designs(args.designs, read_shapes=False)
+    out = ensure_writable_file(args.out)
+    res = solve_designs(records, out, workers=args.workers, seed=args.seed, attempts=args.attempts)
+    summary = {"rows": res.rows, "valid": res.valid, "from_journal": res.from_journal,
+               "wall_s": round(res.wall_s, 3), "out": str(res.out)}
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"{res.valid} of {res.rows} designs valid ({res.from_journal} rows from an earlier run's journal), "
+              f"{res.wall_s:.1f} s -> {res.out}")
+    return 0 if res.valid == res.rows else 1
 
 
 def cmd_check(args) -> int:

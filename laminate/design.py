@@ -124,29 +124,38 @@ class LegRecord:
     stack: str | None = None  # name of the layer stack the shape was solved for (None: the paper's)
 
 
-def read_csv(path: str | Path, require_shape: bool = True) -> list[LegRecord]:
+# Columns a solved designs file may carry besides design, shape and cost (`legs solve --designs`).
+RESULT_FIELDS = ("valid", "worst_constraint", "worst_excess")
+
+
+def read_csv(path: str | Path, require_shape: bool = True, ignore_unknown: bool = False,
+             read_shapes: bool = True) -> list[LegRecord]:
     """Read legs from a CSV with the reference column names; bad files raise InputError."""
     path = Path(path)
     try:
         text = path.read_text()
     except OSError as e:
         raise InputError(f"{path}: cannot read ({e.strerror})") from None
-    return parse_csv(text, source=str(path), require_shape=require_shape)
+    return parse_csv(text, source=str(path), require_shape=require_shape, ignore_unknown=ignore_unknown,
+                     read_shapes=read_shapes)
 
 
-def parse_csv(text: str, source: str = "csv", require_shape: bool = True) -> list[LegRecord]:
+def parse_csv(text: str, source: str = "csv", require_shape: bool = True,
+              ignore_unknown: bool = False, read_shapes: bool = True) -> list[LegRecord]:
+    """Legs of a designs file; `ignore_unknown` skips columns it does not know instead of refusing them,
+    `read_shapes=False` reads the designs only (records without shape)."""
     reader = csv.DictReader(io.StringIO(text))
     columns = [c.strip() for c in (reader.fieldnames or [])]
-    allowed = set(DESIGN_FIELDS) | set(SHAPE_FIELDS) | {"cost", "stack", ""}
+    allowed = set(DESIGN_FIELDS) | set(SHAPE_FIELDS) | set(RESULT_FIELDS) | {"cost", "stack", ""}
     unknown = [c for c in columns if c not in allowed]
-    if unknown:
+    if unknown and not ignore_unknown:
         raise InputError(f"{source}: unknown column(s) {', '.join(unknown)}; allowed: "
                          f"{', '.join(DESIGN_FIELDS + SHAPE_FIELDS)}, cost, stack")
     needed = DESIGN_FIELDS + (SHAPE_FIELDS if require_shape else ())
     missing = [c for c in needed if c not in columns]
     if missing:
         raise InputError(f"{source}: missing column(s) {', '.join(missing)}")
-    has_shape = all(c in columns for c in SHAPE_FIELDS)
+    has_shape = read_shapes and all(c in columns for c in SHAPE_FIELDS)
     records = []
     for i, raw in enumerate(reader, start=2):
         row = {k.strip(): v for k, v in raw.items() if k is not None}

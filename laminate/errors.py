@@ -22,3 +22,7 @@ def finite_number(name: str, value, lower: float | None = None, upper: float | N
     if upper is not None and x > upper:
         raise InputError(f"{name}: must be <= {upper}, got {x}")
     return x
+
+
+class NoValidLeg(Exception):
+    """The leg a command was asked for is not valid, or none was found: the CLI prints it in one line, exit 1."""

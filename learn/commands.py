@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from laminate.errors import InputError
+from laminate.resolve import add_leg_arguments
 
 
 def register(sub) -> None:
@@ -38,17 +39,11 @@ def register(sub) -> None:
 
     p = sub.add_parser("play", help="run a policy on one leg design in the viewer, or write a video")
     p.add_argument("policy", metavar="CHECKPOINT_OR_DIR", help="checkpoint, run folder, exported folder or 'shipped'")
-    for name, meta, text in (("travel_offset", "TRAVEL_OFFSET", "hip to retracted foot l_oe' (m)"),
-                             ("travel_length", "TRAVEL_LENGTH", "foot stroke l_ee' (m)"),
-                             ("input_range", "INPUT_RANGE", "knee rotation for the full stroke (rad)"),
-                             ("parallel_stiffness", "KP", "parallel stiffness k_p (N·m/rad)"),
-                             ("series_stiffness", "KS", "series stiffness k_s (N·m/rad)")):
-        p.add_argument(name, metavar=meta, help=text)
+    add_leg_arguments(p)
     p.add_argument("--vx", type=float, default=0.0, help="commanded forward velocity (m/s)")
     p.add_argument("--wz", type=float, default=0.0, help="commanded yaw rate (rad/s)")
     p.add_argument("--duration", type=float, default=5.0, help="seconds to run (default 5)")
     p.add_argument("--video", metavar="FILE.mp4", default=None, help="write a video instead of opening the viewer")
-    p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_play)
 
     from .walkcheck import register as register_walk

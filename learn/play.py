@@ -35,22 +35,16 @@ def policy_folder(source: str, workdir: Path) -> Path:
 
 
 def leg_for(values) -> object:
-    """The laminate Leg of five design values: its shape from the shipped space or the example legs
-    when the design is there (as trained on), else solved."""
-    from laminate.design import Design, LegRecord, Shape, find_record, paper_design_space
-    from laminate.leg import evaluate
-    from laminate.optimise import solve
-    from simulate.designs import EXAMPLE_LEGS
+    """The valid laminate Leg of five design values, as every leg command resolves it (laminate.resolve:
+    the shipped space's stored shape, as trained on, when the design is there, else solved)."""
+    from laminate.design import Design
+    from laminate.errors import NoValidLeg
+    from laminate.resolve import solve_leg
 
-    design = Design(*values)
-    examples = [LegRecord(Design(*d), Shape(*s)) for d, s in EXAMPLE_LEGS]
-    known = find_record(paper_design_space(), design.as_array()) or find_record(examples, design.as_array())
-    if known is not None:
-        return evaluate(design, known.shape)
-    result = solve(design, seed=0)
-    if not result.valid:
-        raise InputError("design: the optimiser found no valid leg shape for these design values")
-    return result.leg
+    res = solve_leg(Design.from_sequence(list(values)))
+    if not res.valid:
+        raise NoValidLeg(res.report)
+    return res.leg
 
 
 def robot_model(leg):
@@ -65,12 +59,9 @@ def robot_model(leg):
 def play(args) -> int:
     from laminate.fileio import ensure_writable_file
 
-    values = []
-    for name in ("travel_offset", "travel_length", "input_range", "parallel_stiffness", "series_stiffness"):
-        try:
-            values.append(float(getattr(args, name)))
-        except ValueError:
-            raise InputError(f"{name}: expected a number, got {getattr(args, name)!r}") from None
+    from laminate.resolve import checked, leg_request
+
+    request = leg_request(args)  # bad leg options fail before anything else
     if not args.duration > 0:
         raise InputError(f"--duration: must be > 0 s, got {args.duration}")
     video = ensure_writable_file(args.video, "--video") if args.video else None
@@ -80,7 +71,9 @@ def play(args) -> int:
         os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering (read when mujoco's GL is loaded)
     if video is None:
         _require_display()
-    leg = leg_for(values)
+    resolved = checked(request.resolve())
+    leg = resolved.leg
+    values = leg.design.as_array()
     model = robot_model(leg)
     command = (args.vx, args.wz)
     with tempfile.TemporaryDirectory() as tmp:
@@ -89,7 +82,7 @@ def play(args) -> int:
             result = _record(model, folder, values, command, args.duration, video)
         else:
             result = _view(model, folder, values, command, args.duration)
-    print(json.dumps(result))
+    print(json.dumps(dict(result, leg=resolved.report)))
     return 0
 
 

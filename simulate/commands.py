@@ -1,40 +1,34 @@
 """`legs sim ...`: export, view and video of the robot model (registered by laminate.cli).
 
-Every subcommand takes the leg the same way: five design numbers (TRAVEL_OFFSET TRAVEL_LENGTH
-INPUT_RANGE KP KS, SI) whose shape is solved with laminate.optimise.solve, optionally with
-`--shape` (8 numbers, skip solving), or `--designs FILE.csv --row N` (a designs file row).
+Every subcommand takes the leg as every leg command does (laminate.resolve.add_leg_arguments):
+five design numbers (TRAVEL_OFFSET TRAVEL_LENGTH INPUT_RANGE KP KS, SI), optionally with `--shape`
+(8 numbers, no solving), or `--designs FILE.csv --row N`; `--seed`, `--attempts`.
 
-More `legs sim` subcommands (the training environment's) register themselves by listing a
-module with a `register_sim(simsub)` function in SIM_COMMAND_MODULES below.
+`legs sim` is a command group (laminate.cli.add_group): the model commands below and the modules
+in SIM_COMMAND_MODULES (each with register(simsub), like every command module) add its subcommands.
 """
 
 from __future__ import annotations
 
-import importlib
 import sys
 
 from laminate.errors import InputError
+from laminate.resolve import add_leg_arguments, resolve_leg
 
-# Modules adding `legs sim` subcommands: each has register_sim(simsub). Missing ones are skipped.
-SIM_COMMAND_MODULES = ("simulate.commands", "simulate.env_commands")
+# Modules adding `legs sim` subcommands, each with register(simsub); all are required.
+SIM_COMMAND_MODULES = ("simulate.env_commands",)
 
 
 def register(sub) -> None:
-    sim = sub.add_parser("sim", help="MuJoCo robot model: export, view, video (and the environment)",
-                         description="MuJoCo model of the robot compiled from the leg geometry.")
-    simsub = sim.add_subparsers(dest="sim_command", metavar="SIM_COMMAND", parser_class=type(sim))
-    sim.set_defaults(func=lambda args: (sim.print_help(), 2)[1])
-    for name in SIM_COMMAND_MODULES:
-        try:
-            module = sys.modules[__name__] if name == __name__ else importlib.import_module(name)
-        except ModuleNotFoundError as e:
-            if e.name == name:
-                continue
-            raise
-        module.register_sim(simsub)
+    from laminate.cli import add_group, register_modules
+
+    simsub = add_group(sub, "sim", help="MuJoCo robot model: export, view, video (and the environment)",
+                       description="MuJoCo model of the robot compiled from the leg geometry.")
+    _register_model_commands(simsub)
+    register_modules(simsub, SIM_COMMAND_MODULES)
 
 
-def register_sim(simsub) -> None:
+def _register_model_commands(simsub) -> None:
     p = simsub.add_parser("export", help="write the robot as MJCF (plain MuJoCo loads it)",
                           description="Compile the robot for one leg design and write MJCF XML.")
     _leg_arguments(p)
@@ -57,50 +51,24 @@ def register_sim(simsub) -> None:
     p.add_argument("--height", type=int, default=480)
     p.set_defaults(func=_video)
 
+    p = simsub.add_parser("loads", help="peak flexure moments of a leg over walking episodes -> loads.json",
+                          description="Walk the robot with this leg (scripted trots, flat and rough floor) and write "
+                                      "the peak series- and parallel-spring moments for `legs prbm/fab --loads`.")
+    add_leg_arguments(p)
+    p.add_argument("--out", required=True, help="output loads.json")
+    p.add_argument("--seconds", type=float, default=3.0, help="length of each episode (default 3 s)")
+    p.set_defaults(func=_loads)
+
 
 def _leg_arguments(p) -> None:
-    p.add_argument("design", nargs="*", type=str, metavar="D",
-                   help="TRAVEL_OFFSET TRAVEL_LENGTH INPUT_RANGE KP KS (m, m, rad, N·m/rad, N·m/rad)")
-    p.add_argument("--shape", nargs=8, metavar="X", help="the 8 shape variables (skip solving)")
-    p.add_argument("--designs", metavar="CSV", help="read the leg from a designs file instead")
-    p.add_argument("--row", type=int, default=0, help="row of --designs (0 = first data row)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the shape solve")
+    add_leg_arguments(p)
     p.add_argument("--terrain", choices=("hfield", "plane"), default="hfield", help="floor (default hfield)")
-    p.add_argument("--allow-invalid", action="store_true", help="build legs that violate a constraint")
+    p.add_argument("--allow-invalid", action="store_true", help="build the leg even if it violates a constraint")
 
 
 def _gait_arguments(p) -> None:
     p.add_argument("--gait-hz", type=float, default=2.0, help="trot frequency")
     p.add_argument("--hip-amplitude", type=float, default=0.3, help="hip swing (rad)")
-
-
-def leg_from_args(args):
-    """The Leg the arguments name (InputError with a one-line reason otherwise)."""
-    from laminate.design import Design, Shape, read_csv
-    from laminate.leg import evaluate
-
-    if args.designs:
-        if args.design or args.shape:
-            raise InputError("give either design numbers or --designs, not both")
-        records = read_csv(args.designs)
-        if not 0 <= args.row < len(records):
-            raise InputError(f"--row: {args.designs} has rows 0..{len(records) - 1}, got {args.row}")
-        rec = records[args.row]
-        return evaluate(rec.design, rec.shape)
-    if len(args.design) != 5:
-        raise InputError(f"design: expected 5 numbers TRAVEL_OFFSET TRAVEL_LENGTH INPUT_RANGE KP KS, "
-                         f"got {len(args.design)}")
-    design = Design.from_sequence(args.design)
-    if args.shape:
-        return evaluate(design, Shape.from_sequence(args.shape))
-    from laminate.optimise import solve
-
-    res = solve(design, seed=args.seed)
-    if not res.valid and not args.allow_invalid:
-        failed = ", ".join(c.name for c in res.leg.violations()) or "the linkage does not close"
-        raise InputError(f"design: no valid leg shape found (best shape violates {failed}); "
-                         f"try another --seed, --shape, or --allow-invalid")
-    return res.leg
 
 
 def _readable(path) -> None:
@@ -135,26 +103,28 @@ def _export(args) -> int:
     from laminate.fileio import atomic_write, ensure_writable_file
 
     out = ensure_writable_file(args.out)
-    leg = leg_from_args(args)
+    resolved = resolve_leg(args, allow_invalid=args.allow_invalid)
     import mujoco
 
     from .model import export_xml, total_mass_kg
 
-    xml = export_xml(leg, _config(args))
+    xml = export_xml(resolved.leg, _config(args))
     model = mujoco.MjModel.from_xml_string(xml)  # what a plain MuJoCo user will load
     atomic_write(out, xml)
     _readable(out)
+    print(f"leg: {resolved.report}")
     print(f"wrote {out}: nq {model.nq}, nv {model.nv}, nu {model.nu}, nsensordata {model.nsensordata}, "
           f"mass {total_mass_kg(model):.4f} kg")
     return 0
 
 
 def _view(args) -> int:
-    leg = leg_from_args(args)
+    resolved = resolve_leg(args, allow_invalid=args.allow_invalid)
     from .model import compile_robot
     from .viewer import RenderUnavailable, view
 
-    model = compile_robot(leg, _config(args))
+    model = compile_robot(resolved.leg, _config(args))
+    print(f"leg: {resolved.report}", flush=True)
     try:
         view(model, _gait(args), seconds=args.seconds)
     except RenderUnavailable as e:
@@ -172,7 +142,8 @@ def _video(args) -> int:
     for name in ("seconds", "fps", "width", "height"):
         if not getattr(args, name) > 0:
             raise InputError(f"--{name}: must be > 0, got {getattr(args, name)}")
-    leg = leg_from_args(args)
+    resolved = resolve_leg(args, allow_invalid=args.allow_invalid)
+    leg = resolved.leg
     gait = _gait(args)
     from .viewer import RenderUnavailable, legs_to_json, probe_backend, render_video_isolated
 
@@ -190,5 +161,26 @@ def _video(args) -> int:
         print(f"legs sim video: {e}", file=sys.stderr)
         return 1
     _readable(path)
+    print(f"leg: {resolved.report}")
     print(f"wrote {path} ({args.seconds:g} s at {args.fps} fps, {args.width}x{args.height}, {backend})")
+    return 0
+
+
+def _loads(args) -> int:
+    import json
+
+    from laminate.fileio import atomic_write, ensure_writable_file
+
+    from .loads import LoadsConfig, simulate_loads
+
+    out = ensure_writable_file(args.out)
+    config = LoadsConfig(seconds=args.seconds)
+    resolved = resolve_leg(args)
+    payload = simulate_loads(resolved.leg, config, progress=lambda m: print(f"legs sim loads: {m}", file=sys.stderr))
+    atomic_write(out, json.dumps(payload, indent=1) + "\n")
+    _readable(out)
+    parts = [f"{k.replace('_', ' ')} peak {payload[k]['peak_moment_nm']:.4f} N·m"
+             for k in ("series_spring", "parallel_spring") if k in payload]
+    print(f"leg: {resolved.report}")
+    print(f"wrote {out}: " + ", ".join(parts))
     return 0

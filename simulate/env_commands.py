@@ -1,7 +1,7 @@
 """`legs sim env` and `legs sim obs`: run the batched environment, write the observation description.
 
-Registered through simulate.commands.SIM_COMMAND_MODULES (register_sim). Heavy imports stay inside
-the command functions so `legs --help` stays fast.
+Registered through simulate.commands.SIM_COMMAND_MODULES (register(simsub), as every command module).
+Heavy imports stay inside the command functions so `legs --help` stays fast.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import sys
 from laminate.errors import InputError
 
 
-def register_sim(simsub) -> None:
+def register(simsub) -> None:
     p = simsub.add_parser("env", help="run the batched training environment with a scripted trot and summarise",
                           description="Step LocomotionEnv (N robots, randomised, platform.md rewards) with an "
                                       "open-loop trot; print reward terms, episodes and throughput.")

@@ -65,7 +65,6 @@ def test_cli_export_solves_the_shape(legs, tmp_path):
     (("0.04", "0.04", "0.5", "0.1"), "expected 5 numbers"),
     (("0.04", "0.04", "0.5", "0.1", "x"), "series_stiffness: expected a number"),
     (("0.10", "0.06", "0.5", "0.1", "1.0"), "total leg length"),
-    (("0.04", "0.04", "0.5", "0.1", "1.2", "--shape", *SHAPE), "violates series_stiffness_rel_error"),
 ])
 def test_cli_export_bad_input(legs, tmp_path, args, message):
     out = tmp_path / "x.xml"
@@ -73,6 +72,18 @@ def test_cli_export_bad_input(legs, tmp_path, args, message):
     assert r.returncode == 2
     assert message in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_cli_export_invalid_shape_is_no_valid_leg(legs, tmp_path):
+    """A given shape that violates a constraint is no valid leg (exit 1), unless --allow-invalid."""
+    out = tmp_path / "x.xml"
+    args = ("0.04", "0.04", "0.5", "0.1", "1.2", "--shape", *SHAPE)
+    r = legs("sim", "export", *args, "--out", out)
+    assert r.returncode == 1
+    assert "violates series_stiffness_rel_error" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+    r = legs("sim", "export", *args, "--allow-invalid", "--out", out)
+    assert r.returncode == 0 and out.exists(), r.stderr
 
 
 def test_cli_export_unwritable_out(legs, tmp_path):
