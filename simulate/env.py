@@ -36,6 +36,7 @@ from laminate.errors import InputError
 
 from . import rewards as R
 from .designs import DesignSet
+from .keyed_random import KeyedDraws, stream_key
 from .latency import LatencyBuffer, LatencyConfig
 from .observation import HIP_INDEX, JOINT_NAMES, KNEE_INDEX, ObservationSpec, q_offset, rotate_into_body
 from .randomisation import RandomisationRanges, SensorNoise, TerrainRanges, sample as sample_randomisation
@@ -203,6 +204,16 @@ class GridCommandSampler:
         return commands, cells
 
 
+class EpisodePlan(typing.NamedTuple):
+    """What an `episode_planner` gives the envs being reset: design index, command and cell per env,
+    and a seed per env that alone determines the episode's randomisation, noise and latency."""
+
+    design_ids: np.ndarray  # (k,) indices into the design set
+    commands: np.ndarray  # (k, 2) v_x, w_z
+    cells: np.ndarray  # (k, 2) command cell indices
+    seeds: np.ndarray  # (k,) non-negative integers < 2**64
+
+
 class UniformDesignSampler:
     """Default design choice at every reset: uniform over the design set."""
 
@@ -304,6 +315,16 @@ class LocomotionEnv(VectorEnv):
         self._acc = {"tracking": np.zeros(n), "power": np.zeros(n), "velocity": np.zeros((n, 3)),
                      "terms": np.zeros((n, len(R.TERM_NAMES)))}
         self._expected_time = np.zeros(n)
+        # optional hooks (evaluation): `episode_planner(ids) -> EpisodePlan` chooses each new episode's
+        # design, command and seed, and then every random draw of a row comes from its episode's own
+        # stream; `steady_start_step` adds steady-state means (steps after it) to info["episodes"]
+        self.episode_planner: typing.Callable[[np.ndarray], EpisodePlan] | None = None
+        self.steady_start_step: int | None = None
+        self._row_keys = np.zeros(n, dtype=np.uint64)
+        self._row_counters = np.zeros(n, dtype=np.uint64)
+        self._steady = {"steps": np.zeros(n), "tracking": np.zeros(n), "power": np.zeros(n), "vx": np.zeros(n),
+                        "wz": np.zeros(n), "vx_error": np.zeros(n), "wz_error": np.zeros(n),
+                        "torque": np.zeros(n)}
         self._params = {  # this episode's randomised model values per env (kept to rebuild models exactly)
             "kp": np.zeros((n, 8)), "damping": np.zeros((n, 8)), "armature": np.zeros((n, 8)),
             "frictionloss": np.zeros((n, 8)), "max_torque": np.zeros((n, 8)), "floor_friction": np.zeros(n),
@@ -428,11 +449,15 @@ class LocomotionEnv(VectorEnv):
         acc["power"] += power
         acc["velocity"] += vel_body
         acc["terms"] += np.stack([weighted[t] for t in R.TERM_NAMES], axis=1)
+        if self.steady_start_step is not None:
+            self._accumulate_steady(vel_body[:, 0], wz, res.tracking, power, torque_k)
 
         # observation from delayed, noisy sensors
         frame = np.concatenate([q, qd, gravity, gyro], axis=1)
         self._latency.push(frame)
-        obs = self._observe(self._latency.read(self._latency.step_delay_s(self._rng)))
+        draws = self._rng if self.episode_planner is None else KeyedDraws(self._row_keys, self._row_counters,
+                                                                         np.arange(n))
+        obs = self._observe(self._latency.read(self._latency.step_delay_s(draws)), rng=draws)
 
         pos = last_state[:, qp0 + lay.root_qpos[0:2]]
         limit = self._terrain_limit_m
@@ -535,11 +560,24 @@ class LocomotionEnv(VectorEnv):
         self._ready = True
 
     # -- internals --------------------------------------------------------------------------------
-    def _observe(self, sensed: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+    def _accumulate_steady(self, vx, wz, tracking, power, torque_k) -> None:
+        """Sums over the steady state (steps after steady_start_step) for info["episodes"]["steady"]."""
+        on = (self.step_count > self.steady_start_step).astype(float)
+        s = self._steady
+        s["steps"] += on
+        s["tracking"] += on * tracking
+        s["power"] += on * power
+        s["vx"] += on * vx
+        s["wz"] += on * wz
+        s["vx_error"] += on * np.abs(vx - self.commands[:, 0])
+        s["wz_error"] += on * np.abs(wz - self.commands[:, 1])
+        s["torque"] += on * np.abs(torque_k).mean(axis=1).sum(axis=1)
+
+    def _observe(self, sensed: np.ndarray, rows: np.ndarray | None = None, rng=None) -> np.ndarray:
         """Observation rows from sensor frames (n, 22) (noise added here) for env rows (all by default)."""
         rows = slice(None) if rows is None else rows
         m = sensed.shape[0]
-        noise = self.config.noise.sample(m, self._rng)
+        noise = self.config.noise.sample(m, self._rng if rng is None else rng)
         parts, start = {}, 0
         for name, size in SENSOR_FRAME:
             parts[name] = sensed[:, start:start + size] + noise[name]
@@ -561,13 +599,32 @@ class LocomotionEnv(VectorEnv):
             "terminated": terminated.copy(), "mean_power_w": acc["power"][ids] / denom[:, 0],
             "mean_body_velocity": acc["velocity"][ids] / denom,
             "reward_terms": {t: terms[:, k] for k, t in enumerate(R.TERM_NAMES)},
+            **({} if self.steady_start_step is None else {"steady": self._steady_summary(ids, terminated)}),
         }
+
+    def _steady_summary(self, ids: np.ndarray, terminated: np.ndarray) -> dict:
+        """Steady-state means per ended episode (tracking 0 when terminated; nan without steady steps)."""
+        s = {k: v[ids] for k, v in self._steady.items()}
+        steps = s.pop("steps")
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out = {k: np.where(steps > 0, v / steps, np.nan) for k, v in s.items()}
+        out["tracking"] = np.where(terminated, 0.0, np.nan_to_num(out["tracking"], nan=0.0))
+        out["steps"] = steps.astype(np.int64)
+        return out
 
     def _reset_envs(self, ids: np.ndarray, obs: np.ndarray) -> None:
         """New episodes for envs `ids`: design, randomised model copy, start state, command; writes obs[ids]."""
         cfg, lay, rng = self.config, self.layout, self._rng
         k = ids.size
-        designs = np.asarray(self.design_sampler(k, rng), dtype=np.int64)
+        plan = None
+        if self.episode_planner is not None:
+            plan = self.episode_planner(ids.copy())
+            self._row_keys[ids] = stream_key(np.asarray(plan.seeds, dtype=np.uint64).reshape(k))
+            self._row_counters[ids] = 0
+            rng = KeyedDraws(self._row_keys, self._row_counters, ids)
+            designs = np.asarray(plan.design_ids, dtype=np.int64)
+        else:
+            designs = np.asarray(self.design_sampler(k, rng), dtype=np.int64)
         if designs.shape != (k,) or designs.min(initial=0) < 0 or designs.max(initial=0) >= len(self.design_set):
             raise InputError(f"design_sampler: expected {k} design indices in [0, {len(self.design_set)})")
         rnd = sample_randomisation(cfg.randomisation, cfg.terrain, k, rng)
@@ -608,7 +665,9 @@ class LocomotionEnv(VectorEnv):
         self._hip_count[ids] = 0
         for v in self._acc.values():
             v[ids] = 0.0
-        commands, cells = self.command_sampler.sample(designs, rng)
+        for v in self._steady.values():
+            v[ids] = 0.0
+        commands, cells = (plan.commands, plan.cells) if plan is not None else self.command_sampler.sample(designs, rng)
         commands, cells = np.asarray(commands, dtype=float), np.asarray(cells, dtype=np.int64)
         if commands.shape != (k, 2) or cells.shape != (k, 2):
             raise InputError(f"command_sampler: expected ({k}, 2) commands and cells, got {commands.shape}, "
@@ -621,4 +680,4 @@ class LocomotionEnv(VectorEnv):
         frame = np.concatenate([q0, np.zeros((k, 8)), rotate_into_body(quat, self._gdir[ids]), np.zeros((k, 3))],
                                axis=1)
         self._latency.reset(ids, frame, rng)
-        obs[ids] = self._observe(frame, ids)
+        obs[ids] = self._observe(frame, ids, rng)
