@@ -1,0 +1,115 @@
+"""The flood fill and episode scheduling of curate.evaluate on a synthetic scorer (no env)."""
+
+import numpy as np
+import pytest
+
+from curate.evaluate import CellScheduler, EvalSettings, episode_seeds
+from laminate.errors import InputError
+
+DESIGNS = [(0.04, 0.02, 0.3, 0.1, 0.4), (0.08, 0.04, 0.6, 0.1, 1.2)]
+
+
+def region(d, i, j):
+    """Feasible cells: a diamond (a smaller one for design 1) plus an island the fill cannot reach."""
+    r = 3 if d == 0 else 1
+    return abs(i) + abs(j) <= r or (i, j) == (4, 2)
+
+
+def score(d, cell, k):
+    """A deterministic score per episode: well above r_th inside the region, well below outside."""
+    u = np.random.default_rng(abs(hash((d, cell, k))) % 2 ** 32).random()
+    return 1.6 + 0.4 * u if region(d, *cell) else 0.6 * u
+
+
+def values(s):
+    return {"score": s, "cot": 1.0, "fell": 0.0, "vx": 0.1, "wz": 0.0, "vx_error": 0.0, "wz_error": 0.0,
+            "power": 1.0, "torque": 0.1}
+
+
+def run(settings, done=None, shuffle_seed=None, batch=16):
+    """Drive the scheduler like the env does: hand out a batch of work, finish it in some order."""
+    sched = CellScheduler(DESIGNS, settings, settings.test(), done)
+    rng = np.random.default_rng(shuffle_seed)
+    decided = []
+    while not sched.finished:
+        work = [w for w in (sched.next_work() for _ in range(batch)) if w is not None]
+        assert work, "the scheduler stalled with open cells"
+        if shuffle_seed is not None:
+            rng.shuffle(work)
+        for d, cell, k in work:
+            decided += sched.record(d, cell, k, values(score(d, cell, k)))
+    return sched, decided
+
+
+def expected(d, settings):
+    (a, b), (c, e) = settings.vx_cells, settings.wz_cells
+    grid = {(i, j) for i in range(a, b + 1) for j in range(c, e + 1)}
+    feasible, seen, stack = set(), {(0, 0)}, [(0, 0)]
+    while stack:
+        i, j = stack.pop()
+        if region(d, i, j):
+            feasible.add((i, j))
+            for n in ((i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)):
+                if n in grid and n not in seen:
+                    seen.add(n)
+                    stack.append(n)
+    return feasible, seen
+
+
+@pytest.mark.parametrize("full", [False, True])
+def test_flood_fill_finds_exactly_the_reachable_region(full):
+    settings = EvalSettings(full=full, episodes=100 if not full else 12)
+    sched, decided = run(settings)
+    for d in range(len(DESIGNS)):
+        feasible, evaluated = expected(d, settings)
+        got = sched.decided[d]
+        assert set(got) == evaluated  # the region, its in-grid neighbours, nothing else (no island)
+        assert {c for c, r in got.items() if r.feasible} == feasible
+        assert (4, 2) not in got
+    assert len(decided) == sum(len(s) for s in sched.decided)
+    eps = [r.episodes for s in sched.decided for r in s.values()]
+    if full:
+        assert set(eps) == {12}
+    else:
+        assert max(eps) <= 100 and min(eps) >= settings.min_episodes and np.mean(eps) < 30
+
+
+def test_results_do_not_depend_on_batch_or_finishing_order():
+    settings = EvalSettings()
+    a, _ = run(settings, batch=16)
+    b, _ = run(settings, batch=5, shuffle_seed=7)
+    c, _ = run(settings, batch=64, shuffle_seed=8)
+    assert a.decided == b.decided == c.decided
+
+
+def test_a_resumed_fill_ends_the_same():
+    settings = EvalSettings()
+    whole, decided = run(settings)
+    part = {}
+    for r in decided[: len(decided) // 2]:
+        part.setdefault(tuple(r.design), {})[r.cell] = r
+    resumed, _ = run(settings, done=part, shuffle_seed=3)
+    assert resumed.decided == whole.decided
+
+
+def test_grid_bounds_are_respected():
+    settings = EvalSettings(vx_cells=(0, 1), wz_cells=(-1, 0))
+    sched, _ = run(settings)
+    assert set(sched.decided[0]) == {(0, 0), (1, 0), (0, -1), (1, -1)}
+
+
+def test_episode_seeds_depend_on_their_key_only():
+    a = episode_seeds(0, DESIGNS[0], (1, 0), np.arange(5))
+    assert a.shape == (5, 2) and len({tuple(r) for r in a}) == 5
+    assert np.array_equal(a[3], episode_seeds(0, DESIGNS[0], (1, 0), [3])[0])
+    assert not np.array_equal(a, episode_seeds(1, DESIGNS[0], (1, 0), np.arange(5)))
+    assert not np.array_equal(a, episode_seeds(0, DESIGNS[1], (1, 0), np.arange(5)))
+    assert not np.array_equal(a, episode_seeds(0, DESIGNS[0], (0, 1), np.arange(5)))
+
+
+@pytest.mark.parametrize("kw, field", [({"vx_cells": (1, 3)}, "--vx-cells"), ({"wz_cells": (0.5, 2)}, "--wz-cells"),
+                                       ({"vx_cells": (2, -2)}, "--vx-cells"), ({"episodes": 101}, "--episodes"),
+                                       ({"episodes": 0}, "--episodes"), ({"seed": -1}, "--seed")])
+def test_bad_settings_name_the_field(kw, field):
+    with pytest.raises(InputError, match=field):
+        EvalSettings(**kw)
