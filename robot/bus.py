@@ -254,8 +254,11 @@ class Bus:
 
     def ping(self, dxl_id: int) -> tuple[int, int] | None:
         """(model number, firmware version) or None when the device does not answer."""
-        model, result, _ = self._io(self.ph.ping, self.port, dxl_id)
-        if result != self.sdk.COMM_SUCCESS:
+        for attempt in range(2):
+            model, result, _ = self._io(self.ph.ping, self.port, dxl_id)
+            if result == self.sdk.COMM_SUCCESS:
+                break
+        else:
             return None
         fw, result, _ = self._io(self.ph.read1ByteTxRx, self.port, dxl_id, XC330["Firmware Version"].address)
         return model, (fw if result == self.sdk.COMM_SUCCESS else -1)
@@ -280,15 +283,29 @@ class Bus:
             raise BusError(f"no answer from {', '.join(missing)}")
 
     # -- configuration ----------------------------------------------------------------------------
-    def write(self, dxl_id: int, item: str, value: int, table=XC330) -> None:
+    def write(self, dxl_id: int, item: str, value: int, table=XC330, tries: int = 3) -> None:
+        """Write one item and check its status (set-up and stops, not per tick: a lost answer is retried)."""
         it = table[item]
         fn = {1: self.ph.write1ByteTxRx, 2: self.ph.write2ByteTxRx, 4: self.ph.write4ByteTxRx}[it.size]
-        result, error = self._io(fn, self.port, dxl_id, it.address, int(value) & ((1 << (8 * it.size)) - 1))
+        for attempt in range(tries):
+            result, error = self._io(fn, self.port, dxl_id, it.address, int(value) & ((1 << (8 * it.size)) - 1))
+            if result == self.sdk.COMM_SUCCESS:
+                break
         self._check(result, error, f"id {dxl_id}: write {item} = {value}")
 
-    def read_item(self, dxl_id: int, item: str, table=XC330) -> int:
+    def write_block(self, dxl_id: int, address: int, data: bytes, what: str, tries: int = 3) -> None:
+        for attempt in range(tries):
+            result, error = self._io(self.ph.writeTxRx, self.port, dxl_id, address, len(data), list(data))
+            if result == self.sdk.COMM_SUCCESS:
+                break
+        self._check(result, error, f"id {dxl_id}: write {what}")
+
+    def read_item(self, dxl_id: int, item: str, table=XC330, tries: int = 3) -> int:
         it = table[item]
-        data, result, error = self._io(self.ph.readTxRx, self.port, dxl_id, it.address, it.size)
+        for attempt in range(tries):
+            data, result, error = self._io(self.ph.readTxRx, self.port, dxl_id, it.address, it.size)
+            if result == self.sdk.COMM_SUCCESS:
+                break
         self._check(result, error, f"id {dxl_id}: read {item}")
         return it.decode(bytes(data))
 
@@ -306,8 +323,8 @@ class Bus:
             self.write(i, "Min Position Limit", max(a, 0))
             self.write(i, "Max Position Limit", min(b, 4095))
             self.write(i, "Position P Gain", setup.position_p_gain)
-            for n, src in enumerate(SERVO_READ_SOURCES):
-                self.write(i, f"Indirect Address {n + 1}", src)
+            self.write_block(i, INDIRECT_ADDRESS_1, b"".join(src.to_bytes(2, "little") for src in SERVO_READ_SOURCES),
+                             "Indirect Address 1..")
         self.write(self.cal.board_id, "Return Delay Time", 0, BOARD)
 
     def torque(self, on: bool) -> None:

@@ -127,6 +127,7 @@ class VirtualRobot:
         if self.board is not None:
             self.devices[self.board.id] = self.board
         self.stats = BusStats()
+        self.paused = False  # serve() answers but does not step physics while True
         self.parser = P.Parser()
         self._stall_s = np.zeros(8)
         self._next_imu_s = 0.0
@@ -465,6 +466,9 @@ def serve(robot: VirtualRobot, link: str | Path, duration_s: float | None = None
             if duration_s is not None and now - t0 >= duration_s:
                 break
             due = int((now - t0) / dt) - steps
+            if robot.paused:  # frozen state (tests): answer packets, keep the clock
+                steps += max(due, 0)
+                due = 0
             if due * dt > MAX_CATCH_UP_S:  # too far behind (machine busy): skip, do not burst
                 skip = due - 1
                 robot.stats.skipped_steps += skip

@@ -1,0 +1,71 @@
+"""Helpers for the robot tests: a virtual robot process on a pseudo-terminal, and runs against it."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+DESIGN = ["0.08", "0.06", "1.2", "0.0", "1.2"]  # a training design of the shipped policy
+
+
+def legs(*args, timeout=120, **kw):
+    return subprocess.run([sys.executable, "-m", "laminate.cli", *args], capture_output=True, text=True,
+                          timeout=timeout, **kw)
+
+
+class VirtualRobotProcess:
+    """`legs robot virtual` in the background; `.link` is its port. Stopped with SIGTERM."""
+
+    def __init__(self, tmp_path: Path, *extra: str, name: str = "tty"):
+        self.link = tmp_path / name
+        self.stats = tmp_path / f"{name}-stats.json"
+        self.proc = subprocess.Popen([sys.executable, "-m", "laminate.cli", "robot", "virtual", *DESIGN,
+                                      "--link", str(self.link), "--stats", str(self.stats), *extra],
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        t = time.monotonic()
+        while not self.link.exists():
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"virtual robot exited: {self.proc.stderr.read()}")
+            if time.monotonic() - t > 120:
+                self.stop()
+                raise RuntimeError("virtual robot did not link its port in 120 s")
+            time.sleep(0.1)
+
+    def stop(self) -> dict:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        return json.loads(self.stats.read_text()) if self.stats.exists() else {}
+
+
+def run_args(port, log, *extra, duration="3", soft_start="1"):
+    return ["robot", "run", "--port", str(port), "--policy", "shipped", *DESIGN, "--log", str(log),
+            "--duration", duration, "--soft-start", soft_start, *extra]
+
+
+def wait_for_ticks(log: Path, ticks: int, proc, timeout=120) -> None:
+    t = time.monotonic()
+    while time.monotonic() - t < timeout:
+        if log.exists() and log.read_text().count("\n") > ticks:
+            return
+        if proc.poll() is not None:
+            raise RuntimeError(f"run exited early: {proc.stderr.read()}")
+        time.sleep(0.1)
+    raise RuntimeError(f"no {ticks} ticks in {timeout} s")
+
+
+def replay(log) -> dict:
+    r = legs("robot", "replay", str(log), "--json")
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def env_no_tty():
+    return {**os.environ, "PYTHONUNBUFFERED": "1"}
