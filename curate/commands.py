@@ -15,14 +15,50 @@ def register(sub) -> None:
 # --- legs eval (evaluation of every design: curate/evaluate.py) -------------------------------
 
 def _register_eval(sub) -> None:
-    p = sub.add_parser("eval", help="evaluate a policy on every design: feasible command cells, score, COT")
+    p = sub.add_parser(
+        "eval", help="evaluate a policy on every design: feasible command cells, score, COT",
+        description="Per design, a flood fill over command cells (v_x = 0.2·i m/s, w_z = 0.2·j rad/s) from cell "
+                    "(0, 0): 2 s episodes from standing with the training randomisation, noise and latency; a cell "
+                    "is feasible when its mean steady-state tracking score exceeds r_th. Early stopping (default) "
+                    "decides a cell as soon as a sequential test can; --full runs every cell's episodes. Writes "
+                    "DIR/eval_cells.csv, DIR/summary.json and the journal DIR/eval_journal.jsonl (--resume).")
+    p.add_argument("policy", metavar="POLICY", help="exported policy folder, checkpoint / run folder, or 'shipped'")
+    p.add_argument("--designs", required=True, metavar="SPEC", help="'space', 'space:N' or a designs CSV")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
+    p.add_argument("--episodes", type=int, default=100, metavar="N",
+                   help="episodes per cell: all of them with --full, at most this many with early stopping (<= 100)")
+    p.add_argument("--full", action="store_true", help="no early stopping: every cell takes --episodes episodes")
+    p.add_argument("--min-episodes", type=int, default=8, metavar="N", help="episodes before the test may stop (8)")
+    p.add_argument("--alpha", type=float, default=0.05, help="error probability per side of the early stop (0.05)")
+    p.add_argument("--vx-cells", type=int, nargs=2, default=(-4, 4), metavar=("MIN", "MAX"),
+                   help="range of the v_x cell index i (default -4 4)")
+    p.add_argument("--wz-cells", type=int, nargs=2, default=(-2, 2), metavar=("MIN", "MAX"),
+                   help="range of the w_z cell index j (default -2 2)")
+    p.add_argument("--envs", type=int, default=128, metavar="N", help="batched environments (shared by the workers)")
+    p.add_argument("--workers", type=int, default=1, metavar="N", help="worker processes, designs spread over them")
+    p.add_argument("--ray", default=None, metavar="ADDRESS", help="spread designs over Ray: 'local' or a cluster address")
+    p.add_argument("--resume", action="store_true", help="continue a killed evaluation in DIR")
+    p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=_run_eval)
 
 
 def _run_eval(args) -> int:
-    from laminate.errors import InputError
+    import json
 
-    raise InputError("legs eval: not built yet")
+    from curate.evaluate import EvalSettings, design_pairs, evaluate, format_summary, load_policy
+
+    settings = EvalSettings(vx_cells=tuple(args.vx_cells), wz_cells=tuple(args.wz_cells), episodes=args.episodes,
+                            full=args.full, min_episodes=args.min_episodes, alpha=args.alpha, seed=args.seed,
+                            num_envs=args.envs)
+    policy = load_policy(args.policy)
+    pairs = design_pairs(args.designs)
+    result = evaluate(pairs, policy, args.out, settings, workers=args.workers, ray_address=args.ray,
+                      resume=args.resume)
+    with open(f"{args.out}/summary.json") as fh:
+        print(format_summary(json.load(fh)))
+    print(f"legs eval: {len(result.cells)} cells of {len(result.designs)} designs -> {args.out}/eval_cells.csv"
+          + (f" ({result.from_journal} from the journal)" if result.from_journal else ""))
+    return 0
 
 
 # --- legs curate (metrics, selection, trends, figures, report: curate/curation.py) -------------
