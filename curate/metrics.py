@@ -71,6 +71,17 @@ def _plain(v):
     return None if math.isnan(v) else v
 
 
+def json_ready(x):
+    """`x` with nan and inf floats as None (JSON has no nan) and tuples as lists."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: json_ready(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [json_ready(v) for v in x]
+    return x
+
+
 def kept_mask(design_index: np.ndarray, i: np.ndarray, j: np.ndarray, feasible: np.ndarray) -> np.ndarray:
     """True for feasible cells whose reflections about v_x = 0, w_z = 0 and both are feasible too (vectorised)."""
     span = int(max(np.abs(i).max(initial=0), np.abs(j).max(initial=0))) + 1

@@ -10,7 +10,6 @@ lucky outlier of a noisy evaluation is not picked over the design typical of the
 from __future__ import annotations
 
 import json
-import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,7 +20,7 @@ from laminate.design import DESIGN_FIELDS
 from laminate.errors import InputError
 from laminate.fileio import atomic_write
 
-from .metrics import METRICS_CSV_COLUMNS, MetricsTable
+from .metrics import METRICS_CSV_COLUMNS, MetricsTable, json_ready
 
 STANDOUTS = {  # name -> (metric column, maximise?, what it is for)
     "vx": ("m_vx", True, "fast longitudinal running"),
@@ -187,18 +186,8 @@ def selected(selection: dict) -> dict[str, dict]:
     return flat
 
 
-def _clean(x):
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    return x
-
-
 def write_selection(path: str | Path, selection: dict) -> Path:
-    return atomic_write(path, json.dumps(_clean(selection), indent=1) + "\n")
+    return atomic_write(path, json.dumps(json_ready(selection), indent=1) + "\n")
 
 
 def read_selection(path: str | Path) -> dict:

@@ -28,7 +28,12 @@ def figure(leg: Leg, keyframes=(0, -1)):
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(6.5, 7.5), dpi=120)
-    ax = fig.add_subplot(1, 1, 1)
+    draw(fig.add_subplot(1, 1, 1), leg, keyframes)
+    return fig
+
+
+def draw(ax, leg: Leg, keyframes=(0, -1), title: bool = True, legend: bool = True, point_labels: bool = True):
+    """Draw the leg (mm) into matplotlib axes `ax`: links at the keyframes, hip, foot path and reference."""
     mm = 1e3
     for n, k in enumerate(keyframes):
         alpha = 1.0 if n == 0 else 0.45
@@ -39,7 +44,7 @@ def figure(leg: Leg, keyframes=(0, -1)):
                     alpha=alpha, solid_capstyle="round", label=kind if n == 0 else None)
         for name, pts in leg.points.items():
             ax.plot(*(pts[k] * mm), "o", ms=4, color="k", alpha=alpha)
-            if n == 0:
+            if n == 0 and point_labels:
                 ax.annotate(name, pts[k] * mm, textcoords="offset points", xytext=(4, 4), fontsize=9)
     o = leg.hip * mm
     ax.plot([0, o[0]], [0, o[1]], "--", lw=2, color=COLOURS["femur"], label="femur")
@@ -51,16 +56,18 @@ def figure(leg: Leg, keyframes=(0, -1)):
     ax.plot(foot[:, 0], foot[:, 1], ".-", color="tab:red", lw=1, label="foot path")
     d = leg.design
     status = "valid" if leg.valid else "INVALID"
-    ax.set_title(
-        f"l_oe'={d.travel_offset*mm:.0f} mm  l_ee'={d.travel_length*mm:.0f} mm  θ={d.input_range:.2f} rad\n"
-        f"k_p={d.parallel_stiffness:.2f}  k_s={d.series_stiffness:.2f} N·m/rad  —  {status}, "
-        f"total link length {leg.link_length_cost*mm:.0f} mm", fontsize=10)
+    if title:
+        ax.set_title(
+            f"l_oe'={d.travel_offset*mm:.0f} mm  l_ee'={d.travel_length*mm:.0f} mm  θ={d.input_range:.2f} rad\n"
+            f"k_p={d.parallel_stiffness:.2f}  k_s={d.series_stiffness:.2f} N·m/rad  —  {status}, "
+            f"total link length {leg.link_length_cost*mm:.0f} mm", fontsize=10)
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm), foot retracts toward +y")
     ax.set_aspect("equal")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="lower left", ncol=2)
-    return fig
+    if legend:
+        ax.legend(fontsize=7, loc="lower left", ncol=2)
+    return ax
 
 
 def save_png(leg: Leg, path: str | Path) -> Path:
@@ -70,4 +77,4 @@ def save_png(leg: Leg, path: str | Path) -> Path:
     return atomic_write(path, buf.getvalue())
 
 
-__all__ = ["figure", "save_png"]
+__all__ = ["figure", "draw", "save_png"]
