@@ -14,9 +14,13 @@ Per trial (a 2 s run from standing at one command, `legs robot trials`):
 - **Velocity reward.** As in simulation: the mean over steady-state ticks of
   exp(−25·((v_x − v_x^cmd)² + (w_z − w_z^cmd)²)) (simulate.rewards.velocity_tracking); a trial
   the runtime stopped early (a fall, a fault) scores 0, as a terminated episode does.
-- **Power and COT.** Electrical power Σ_servos |I|·V from the servos' Present Current (at the
-  power input) and Present Input Voltage, averaged over steady state; COT = P̄ / (m·g·|v̄_x|),
-  left out (NaN) for v_x^cmd = 0 as in the evaluation's m_COT.
+- **Power and COT.** Two powers, averaged over steady state: electrical, Σ_servos |I|·V from the
+  servos' Present Current (measured at the power input) and Present Input Voltage; and mechanical,
+  Σ_joints max(τ·q̇, 0) with τ = k_t·sign(I)·max(|I| − I_idle, 0) from the current and q̇ from
+  Present Velocity (the paper's "servo current and joint velocity"; k_t and I_idle are the ones the
+  virtual robot uses to turn torque into current, robot.virtual). COT = P̄ / (m·g·|v̄_x|), left out
+  (NaN) for v_x^cmd = 0 as in the evaluation's m_COT. Table 5 and Fig. 9 use the mechanical COT by
+  default (`cot_power`), the one the simulation computes; trials.csv has both.
 
 Per command: the mean over its trials. Table 5 per design (as the paper): the command with the
 highest mean |v̄_x|, the one with the highest mean |w̄_z| and the one with the lowest mean COT,
@@ -39,9 +43,11 @@ import numpy as np
 
 from laminate.errors import InputError
 from laminate.fileio import atomic_write
-from simulate.rewards import velocity_tracking
+from simulate.rewards import positive_power, velocity_tracking
 
 from .mocap import BodyVelocity, MocapTrack, RigidBodyAxes, body_velocity
+from .virtual import IDLE_CURRENT_A, KT_NM_PER_A
+from .trials import MANIFEST as MANIFEST_NAME, read_manifest
 
 G_MPS2 = 9.81
 VX_CELL_MPS = 0.2  # the evaluation's command cells (eval_cells.csv: vx_cell, wz_cell)
@@ -59,8 +65,13 @@ class AnalysisSettings:
     utc_offset_h: float | None = None
     axes: RigidBodyAxes = RigidBodyAxes()
     refine_with_gyro: bool = True
+    cot_power: str = "mechanical"  # or "electrical": which power Table 5 and Fig. 9's COT use
+    torque_constant_nm_per_a: float = KT_NM_PER_A
+    idle_current_a: float = IDLE_CURRENT_A
 
     def __post_init__(self):
+        if self.cot_power not in ("mechanical", "electrical"):
+            raise InputError(f"--cot-power: must be mechanical or electrical, got {self.cot_power!r}")
         if not (self.steady_from_s >= 0 and math.isfinite(self.steady_from_s)):
             raise InputError(f"--steady-from: must be >= 0 s, got {self.steady_from_s}")
         if not (self.max_clock_error_s >= 0 and math.isfinite(self.max_clock_error_s)):
@@ -88,6 +99,7 @@ class TrialData:
     current_a: np.ndarray
     voltage_v: np.ndarray
     gyro_radps: np.ndarray | None = None
+    velocity_rad_s: np.ndarray | None = None  # (N, 8) joint velocities, for the mechanical power
     truth_linear_mps: np.ndarray | None = None
     truth_angular_radps: np.ndarray | None = None
     truth_pose: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # (time_s, position (N,3), quat wxyz)
@@ -113,8 +125,11 @@ class TrialResult:
     vx_mean: float
     wz_mean: float
     reward: float
-    power_w: float
-    cot: float
+    power_w: float  # electrical
+    mech_power_w: float
+    cot: float  # with the power AnalysisSettings.cot_power names
+    cot_electrical: float
+    cot_mechanical: float
     completed: bool
     velocity_source: str  # the mocap file, or "ground truth"
     offset_s: float  # mocap time = trial time + offset
@@ -123,7 +138,8 @@ class TrialResult:
     truth_wz_mean: float = math.nan
 
 
-TRIAL_COLUMNS = ("name", "vx_cmd", "wz_cmd", "repeat", "vx_mean", "wz_mean", "reward", "power_w", "cot",
+TRIAL_COLUMNS = ("name", "vx_cmd", "wz_cmd", "repeat", "vx_mean", "wz_mean", "reward", "power_w", "mech_power_w",
+                 "cot", "cot_electrical", "cot_mechanical",
                  "completed", "velocity_source", "offset_s", "coverage", "truth_vx_mean", "truth_wz_mean")
 
 
@@ -254,14 +270,22 @@ def analyse_trial(trial: TrialData, tracks: Sequence[MocapTrack], mass_kg: float
     vx_mean, wz_mean = float(vx[use].mean()), float(wz[use].mean())
     command = np.broadcast_to(np.asarray(trial.command, dtype=float), (int(use.sum()), 2))
     reward = float(velocity_tracking(vx[use], wz[use], command).mean()) if trial.completed else 0.0
-    power = np.sum(np.abs(trial.current_a) * np.asarray(trial.voltage_v, dtype=float), axis=1)
-    power_w = float(np.nanmean(power[steady]))
-    cot = math.nan
+    current = np.asarray(trial.current_a, dtype=float)
+    power_w = float(np.nanmean(np.sum(np.abs(current) * np.asarray(trial.voltage_v, dtype=float), axis=1)[steady]))
+    mech_power_w = math.nan
+    if trial.velocity_rad_s is not None:
+        torque = settings.torque_constant_nm_per_a * np.sign(current) * np.maximum(np.abs(current)
+                                                                                   - settings.idle_current_a, 0.0)
+        mech_power_w = float(np.nanmean(positive_power(torque[steady], np.asarray(trial.velocity_rad_s)[steady])))
+    cot_e = cot_m = math.nan
     if trial.command[0] != 0 and abs(vx_mean) > 0:
-        cot = power_w / (mass_kg * G_MPS2 * abs(vx_mean))
+        cot_e = power_w / (mass_kg * G_MPS2 * abs(vx_mean))
+        cot_m = mech_power_w / (mass_kg * G_MPS2 * abs(vx_mean))
+    cot = cot_m if settings.cot_power == "mechanical" else cot_e
     return TrialResult(name=trial.name, design=tuple(trial.design), vx_cmd=float(trial.command[0]),
                        wz_cmd=float(trial.command[1]), repeat=trial.repeat, vx_mean=vx_mean, wz_mean=wz_mean,
-                       reward=reward, power_w=power_w, cot=cot, completed=trial.completed, velocity_source=source,
+                       reward=reward, power_w=power_w, mech_power_w=mech_power_w, cot=cot, cot_electrical=cot_e,
+                       cot_mechanical=cot_m, completed=trial.completed, velocity_source=source,
                        offset_s=float(offset), coverage=coverage, truth_vx_mean=truth_vx, truth_wz_mean=truth_wz)
 
 
@@ -547,3 +571,95 @@ def write_outputs(result: Analysis, out: Path, sources: dict) -> dict:
     }
     atomic_write(out / REPORT_FILE, json.dumps(report, indent=1) + "\n")
     return {k: str(p) for k, p in files.items()} | {"report": str(out / REPORT_FILE)}
+
+
+# --- reading trial folders ------------------------------------------------------------------------
+
+def _rows(ticks: list[dict], key: str, width: int) -> np.ndarray:
+    out = np.full((len(ticks), width), np.nan)
+    for i, t in enumerate(ticks):
+        v = t.get(key)
+        if v is not None:
+            out[i] = [np.nan if x is None else x for x in v]
+    return out
+
+
+def trial_from_log(path: Path, entry: dict, manifest: dict) -> TrialData | None:
+    """One trial of a `legs robot trials` folder as TrialData (None when it never reached the policy phase)."""
+    from .log import read_log
+
+    header, ticks, stop = read_log(path)
+    policy = [t for t in ticks if t.get("phase") == "policy" and not t.get("missed_read")]  # missed: no readings
+    if not policy:
+        return None
+    t_log = np.array([t["t_s"] for t in policy], dtype=float)
+    # wall time of the loop's t = 0: the log's own when it has one, else the manifest's stamp taken
+    # just before the run started (the bus set-up before t = 0 makes it early by a few ms to ~0.1 s)
+    wall0 = header.get("t0_wall_s", header.get("start_wall_s", entry.get("run_wall_s")))
+    if wall0 is None:
+        raise InputError(f"{path}: no wall-clock start (neither the log header nor {MANIFEST_NAME} has one)")
+    truth = [t.get("ground_truth") for t in policy]
+    has_truth = all(g is not None for g in truth)
+    lin = ang = pose = None
+    if has_truth:
+        lin = np.array([g["velocity_mps"] for g in truth], dtype=float)
+        ang = np.array([g["angular_velocity_rad_s"] for g in truth], dtype=float)
+        pose = (np.array([g["time_s"] for g in truth], dtype=float), np.array([g["position_m"] for g in truth], float),
+                np.array([g["quat_wxyz"] for g in truth], dtype=float))
+    completed = bool(entry.get("completed", stop.get("kind") == "done")) and stop.get("kind") == "done"
+    return TrialData(name=entry.get("name", path.stem), design=tuple(float(v) for v in manifest["design"]),
+                     command=(float(entry["vx"]), float(entry["wz"])), repeat=int(entry.get("repeat", 1)),
+                     start_wall_s=float(wall0) + float(t_log[0]), time_s=t_log - t_log[0],
+                     current_a=_rows(policy, "current_a", 8), voltage_v=_rows(policy, "voltage_v", 8),
+                     gyro_radps=_rows(policy, "gyro_rad_s", 3), velocity_rad_s=_rows(policy, "velocity_rad_s", 8),
+                     truth_linear_mps=lin, truth_angular_radps=ang,
+                     truth_pose=pose, completed=completed, stop_reason=str(stop.get("reason", "")),
+                     policy=str(manifest.get("policy", "")), mass_kg=manifest.get("mass_kg"))
+
+
+
+def trial_folders(root: str | Path) -> list[Path]:
+    """`root` itself when it holds a trials manifest, else every folder below it that does."""
+    root = Path(root)
+    if not root.is_dir():
+        raise InputError(f"DIR: {root} is not a folder")
+    if (root / MANIFEST_NAME).is_file():
+        return [root]
+    found = sorted(p.parent for p in root.rglob(MANIFEST_NAME))
+    if not found:
+        raise InputError(f"DIR: no {MANIFEST_NAME} in {root} or below (folders written by `legs robot trials --out`)")
+    return found
+
+
+def load_trials(root: str | Path, say=None) -> tuple[list[TrialData], dict, dict]:
+    """Every analysable trial under `root`: (trials, labels per design, manifests per folder)."""
+    trials, labels, manifests = [], {}, {}
+    for folder in trial_folders(root):
+        manifest = read_manifest(folder)
+        manifests[str(folder)] = manifest
+        design = tuple(float(v) for v in manifest["design"])
+        labels.setdefault(design, manifest.get("label") or design_label(design))
+        for entry in manifest.get("trials", []):
+            tr = trial_from_log(folder / entry["log"], entry, manifest)
+            if tr is None:
+                if say:
+                    say(f"analyse: {folder / entry['log']}: stopped before the policy ran "
+                        f"({entry.get('stop_reason', '')}); left out")
+                continue
+            trials.append(tr)
+    if not trials:
+        raise InputError(f"DIR: {root} holds no trial that reached the policy phase")
+    return trials, labels, manifests
+
+
+def design_mass_kg(design: Sequence[float]) -> float | None:
+    """The simulated robot's mass for a design of the shipped space (None when the design is not in it)."""
+    from laminate.design import find_record, paper_design_space
+    from laminate.leg import evaluate
+
+    rec = find_record(paper_design_space(), design)
+    if rec is None or rec.shape is None:
+        return None
+    from simulate.model import parts_mass_kg
+
+    return float(parts_mass_kg(evaluate(rec.design, rec.shape)))

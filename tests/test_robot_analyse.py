@@ -10,6 +10,7 @@ import pytest
 from laminate.errors import InputError
 from robot.analyse import (AnalysisSettings, TrialData, analyse, analyse_trial, read_sim_cells, write_outputs)
 from robot.mocap import read_motive_csv
+from robot.virtual import IDLE_CURRENT_A, KT_NM_PER_A
 from tests.mocap_helpers import circle_trajectory, write_motive_csv
 
 DESIGN = (0.03, 0.04, 1.2, 0.05, 0.4)
@@ -31,7 +32,8 @@ def _trial(v, w, at_s, clock_error_s=0.0, command=None, repeat=1, current_a=0.12
     start = START.replace(tzinfo=timezone.utc).timestamp() + at_s + clock_error_s
     return TrialData(name=name or f"trial{repeat}", design=DESIGN, command=command or (v, w), repeat=repeat,
                      start_wall_s=start, time_s=t, current_a=np.full((t.size, 8), current_a),
-                     voltage_v=np.full((t.size, 8), 11.1), gyro_radps=ang[: t.size] if gyro else None)
+                     voltage_v=np.full((t.size, 8), 11.1), gyro_radps=ang[: t.size] if gyro else None,
+                     velocity_rad_s=np.tile([2.0, -2.0], (t.size, 4)))
 
 
 def test_one_trial_alignment_and_metrics(tmp_path):
@@ -47,7 +49,11 @@ def test_one_trial_alignment_and_metrics(tmp_path):
     expected_reward = math.exp(-25 * (0.0 ** 2 + (r.wz_mean - 0.2) ** 2))
     assert r.reward == pytest.approx(expected_reward, abs=0.01)
     assert r.power_w == pytest.approx(8 * 0.12 * 11.1)
-    assert r.cot == pytest.approx(8 * 0.12 * 11.1 / (MASS_KG * 9.81 * r.vx_mean))
+    assert r.cot_electrical == pytest.approx(8 * 0.12 * 11.1 / (MASS_KG * 9.81 * r.vx_mean))
+    # mechanical: τ = k_t (|I| − idle) on every joint, all moving at 2 rad/s the way the current pushes them
+    # (hips +, knees −: only the hips' power is positive with this all-positive current)
+    assert r.mech_power_w == pytest.approx(4 * KT_NM_PER_A * (0.12 - IDLE_CURRENT_A) * 2.0)
+    assert r.cot == r.cot_mechanical == pytest.approx(r.mech_power_w / (MASS_KG * 9.81 * r.vx_mean))
     # without the gyro the clock alone places the trial 0.4 s late: the means are still close
     # (the body moves steadily) but the offset is the clocks'
     r2 = analyse_trial(_trial(0.4, 0.3, at_s=2.0, clock_error_s=0.4, gyro=False), [track], MASS_KG)
@@ -96,7 +102,9 @@ def test_table5_fig9_and_outputs(tmp_path):
     assert row.label == "d_test"
     assert row.vx_max == pytest.approx(0.4, abs=3e-3)
     assert row.cot_min_cmd == (0.4, 0.2)  # the lower current
-    assert row.cot_min == pytest.approx(8 * 0.2 * 11.1 / (MASS_KG * 9.81 * 0.4), rel=0.01)
+    assert row.cot_min == pytest.approx(4 * KT_NM_PER_A * 0.15 * 2.0 / (MASS_KG * 9.81 * 0.4), rel=0.01)
+    electrical = analyse(trials, [track], None, {DESIGN: MASS_KG}, AnalysisSettings(cot_power="electrical"))
+    assert electrical.table5[0].cot_min == pytest.approx(8 * 0.2 * 11.1 / (MASS_KG * 9.81 * 0.4), rel=0.01)
     f = {p.vx_cmd: p for p in result.fig9}
     assert f[0.4].sim_reward == 0.8 and f[0.4].sim_cells == 1  # only the trials' w_z cell (1) counts
     assert f[0.6].sim_reward == 0.6 and f[0.6].sim_cot == 0.7

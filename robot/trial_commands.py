@@ -1,0 +1,183 @@
+"""`legs robot trials` and `legs robot analyse` (thin: the work is in robot.trials, robot.mocap, robot.analyse).
+
+robot.commands' register calls `register_analysis` with the `legs robot` subparsers.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import sys
+import time
+from pathlib import Path
+
+
+def register_analysis(rs) -> None:
+    """Add `trials` and `analyse` to the `legs robot` group."""
+    from .commands import DESIGN_FIELDS, _port_args
+
+    p = rs.add_parser("trials", help="the paper's trial protocol: a grid of commands, 2 s trials from standing, "
+                                     "one log each")
+    _port_args(p)
+    p.add_argument("--policy", required=True, metavar="POLICY", help="exported policy folder or 'shipped'")
+    p.add_argument("design", nargs="+", metavar="DESIGN", help="the leg's 5 design values: " + " ".join(DESIGN_FIELDS))
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for trials.json and one log per trial "
+                                                                "(run again to continue)")
+    p.add_argument("--vx", default="-0.8:0.8:0.2", metavar="SPEC", help="v_x commands: A:B:STEP or a,b,c "
+                                                                         "(default -0.8:0.8:0.2 m/s)")
+    p.add_argument("--wz", default="-0.4:0.4:0.2", metavar="SPEC", help="w_z commands (default -0.4:0.4:0.2 rad/s)")
+    p.add_argument("--repeats", type=int, default=3, help="trials per command (default 3)")
+    p.add_argument("--duration", type=float, default=2.0, metavar="S", help="seconds of policy per trial (default 2)")
+    p.add_argument("--pause", type=float, default=None, metavar="S",
+                   help="unattended: wait S seconds between trials instead of asking")
+    p.add_argument("--mass-kg", type=float, default=None, help="the robot's weighed mass, kept for the COT")
+    p.add_argument("--label", default="", help="a name for the design in tables and figures (e.g. d_vx)")
+    p.add_argument("--soft-start", type=float, default=2.0, metavar="S", help="ramp to standing (default 2 s)")
+    p.add_argument("--tilt-limit", type=float, default=45.0, metavar="DEG", help="stop beyond this tilt (default 45)")
+    p.add_argument("--min-voltage", type=float, default=9.9, metavar="V", help="stop below this battery voltage")
+    p.add_argument("--watchdog", type=float, default=0.1, metavar="S", help="servo bus watchdog (default 0.1 s)")
+    p.add_argument("--max-missed-reads", type=int, default=3, metavar="N",
+                   help="stop after N missed reads in a row (default 3)")
+    p.add_argument("--sensor-delay", type=float, default=None, metavar="S",
+                   help="extra delay of the sensed terms (default: the contract's)")
+    p.set_defaults(func=cmd_trials)
+
+    p = rs.add_parser("analyse", help="Table 5 and Fig. 9 from trial logs and motion capture (Motive CSV)")
+    p.add_argument("dir", metavar="DIR", help="a `legs robot trials` folder, or a folder of them (one per design)")
+    p.add_argument("--mocap", nargs="+", default=(), metavar="CSV", help="OptiTrack Motive CSV exports")
+    p.add_argument("--sim", default=None, metavar="EVAL_CELLS.csv",
+                   help="`legs eval` cells of the same designs and policy, for Fig. 9's simulation curves")
+    p.add_argument("--rigid-body", default=None, metavar="NAME", help="the robot's rigid body (default: the only one)")
+    p.add_argument("--mocap-utc-offset", type=float, default=None, metavar="H",
+                   help="the capture PC's time zone, hours from UTC (default: this machine's)")
+    p.add_argument("--forward-axis", default="+X", help="the rigid body's axis along the robot's forward (default +X)")
+    p.add_argument("--up-axis", default="+Y", help="the rigid body's axis along the robot's up (default +Y)")
+    p.add_argument("--pivot-offset", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar=("X", "Y", "Z"),
+                   help="the robot's body origin from the rigid body's pivot, body frame (m)")
+    p.add_argument("--max-clock-error", type=float, default=1.0, metavar="S",
+                   help="how far the laptop's and the capture PC's clocks may disagree (default 1 s)")
+    p.add_argument("--no-gyro-align", action="store_true", help="align by the clocks only")
+    p.add_argument("--steady-from", type=float, default=1.0, metavar="S", help="steady state from (default 1 s)")
+    p.add_argument("--cot-power", choices=("mechanical", "electrical"), default="mechanical",
+                   help="COT from mechanical power (current -> torque, times joint velocity; as in simulation) "
+                        "or electrical power (current x voltage); trials.csv has both")
+    p.add_argument("--mass-kg", type=float, default=None, help="robot mass for the COT (default: the trials' "
+                                                               "--mass-kg, else the model's)")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default DIR/analysis)")
+    p.add_argument("--json", action="store_true", help="print one JSON object (Table 5 and the files)")
+    p.set_defaults(func=cmd_analyse)
+
+
+def _say(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def cmd_trials(args) -> int:
+    from laminate.errors import InputError
+
+    from .bus import BusError, ServoSetup
+    from .commands import _design, _open_bus
+    from .log import TickLog
+    from .loop import OnnxPolicy, RunConfig, load_contract, policy_folder, run
+    from .safety import SafetyConfig
+    from .teleop import FixedCommand, Keyboard, interactive
+    from .trials import TrialPlan, frange, open_session, prompt_pause, run_session, timed_pause
+
+    design = _design(args.design)
+    plan = TrialPlan(vx_mps=frange(args.vx, "--vx"), wz_radps=frange(args.wz, "--wz"), repeats=args.repeats,
+                     duration_s=args.duration)
+    if args.mass_kg is not None and not (math.isfinite(args.mass_kg) and args.mass_kg > 0):
+        raise InputError(f"--mass-kg: must be > 0, got {args.mass_kg}")
+    pause = timed_pause(args.pause, say=_say) if args.pause is not None else prompt_pause()
+    folder = policy_folder(args.policy)
+    contract = load_contract(folder)
+    delay = args.sensor_delay
+    if delay is None:
+        delay = float(contract.get("conventions", {}).get("robot", {}).get("sensor_delay_s", 0.0))
+    config = RunConfig(duration_s=plan.duration_s, watchdog_s=args.watchdog, sensor_delay_s=delay,
+                       safety=SafetyConfig(soft_start_s=args.soft_start, tilt_limit_rad=math.radians(args.tilt_limit),
+                                           min_voltage_v=args.min_voltage, max_missed_reads=args.max_missed_reads))
+    setup = ServoSetup(knee_range_rad=design[2], watchdog_s=args.watchdog)
+    manifest = open_session(args.out, design, str(folder), plan, args.mass_kg, args.label)
+    policy = OnnxPolicy(folder, contract)
+    bus = _open_bus(args)
+    labels = [lab for t in contract["observation"]["terms"] for lab in t["labels"]]
+
+    def run_one(command, log_path: Path) -> dict:
+        try:
+            bus.require_all()
+            bus.configure(setup)
+        except BusError as e:
+            return {"reason": f"bus: {e}", "kind": "fault"}
+        source = FixedCommand(command[0], command[1], Keyboard() if interactive() else None)
+        header = {"port": args.port, "policy": str(folder), "design": design,
+                  "command_mode": f"trial: fixed v_x {command[0]:g} m/s, w_z {command[1]:g} rad/s",
+                  "rate_hz": contract["control_rate_hz"], "calibration": bus.cal.to_dict(),
+                  "safety": config.safety.__dict__, "watchdog_s": args.watchdog, "sensor_delay_s": delay,
+                  "duration_s": plan.duration_s, "soft_start_s": args.soft_start, "observation_labels": labels,
+                  "start_wall_s": time.time()}
+        stop_flag: list = []
+        handlers = {s: signal.signal(s, lambda n, _f: stop_flag.append(signal.Signals(n).name))
+                    for s in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            return run(bus, policy, contract, design, source, TickLog(log_path, header), config, stop_flag, setup,
+                       say=_say)
+        finally:
+            source.close()
+            for s, h in handlers.items():
+                signal.signal(s, h)
+
+    try:
+        counts = run_session(args.out, manifest, plan, run_one, pause, say=_say)
+    finally:
+        bus.close()
+    print(json.dumps(counts))
+    return 0
+
+
+def cmd_analyse(args) -> int:
+    from laminate.errors import InputError
+    from laminate.fileio import ensure_writable_dir
+
+    from .analyse import AnalysisSettings, analyse, design_mass_kg, load_trials, read_sim_cells, write_outputs
+    from .mocap import RigidBodyAxes, read_motive_csv
+
+    settings = AnalysisSettings(steady_from_s=args.steady_from, max_clock_error_s=args.max_clock_error,
+                                utc_offset_h=args.mocap_utc_offset, refine_with_gyro=not args.no_gyro_align,
+                                cot_power=args.cot_power,
+                                axes=RigidBodyAxes(args.forward_axis, args.up_axis, tuple(args.pivot_offset)))
+    if args.mass_kg is not None and not (math.isfinite(args.mass_kg) and args.mass_kg > 0):
+        raise InputError(f"--mass-kg: must be > 0, got {args.mass_kg}")
+    trials, labels, manifests = load_trials(args.dir, say=_say)
+    tracks = [read_motive_csv(p, rigid_body=args.rigid_body, utc_offset_h=args.mocap_utc_offset) for p in args.mocap]
+    sim_rows = read_sim_cells(args.sim) if args.sim else None
+    masses = {}
+    for tr in trials:
+        d = tuple(tr.design)
+        if d not in masses:
+            m = args.mass_kg or tr.mass_kg or design_mass_kg(d)
+            if m is None:
+                raise InputError(f"--mass-kg: design {list(d)} is not in the shipped space and its trials have no "
+                                 f"mass; give the robot's weighed mass")
+            masses[d] = float(m)
+    out = ensure_writable_dir(args.out or Path(args.dir) / "analysis", "--out")
+    started = time.monotonic()
+
+    def progress(k, n):
+        if k == n or k % 20 == 0:
+            rate = k / max(time.monotonic() - started, 1e-9)
+            _say(f"analyse: {k}/{n} trials ({rate:.0f}/s, ~{(n - k) / rate:.0f} s to go)")
+
+    result = analyse(trials, tracks, sim_rows, masses, settings, labels, progress=progress)
+    files = write_outputs(result, out, {"trials": sorted(manifests), "cot_power": args.cot_power, "mocap": [str(p) for p in args.mocap],
+                                        "sim": args.sim, "masses_kg": {str(list(k)): v for k, v in masses.items()},
+                                        "policies": sorted({m.get("policy", "") for m in manifests.values()})})
+    if args.json:
+        report = json.loads(Path(files["report"]).read_text())
+        print(json.dumps({"table5": report["table5"], "files": files, "trials": len(result.trials)}))
+    else:
+        print((out / "table5.md").read_text(), end="")
+        for k, v in files.items():
+            print(f"{k:12s} {v}")
+    return 0
