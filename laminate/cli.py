@@ -47,7 +47,7 @@ def register_modules(sub, modules) -> None:
         try:
             module = importlib.import_module(name)
         except ModuleNotFoundError as e:
-            if e.name is not None and name.startswith(e.name):
+            if e.name is not None and (name == e.name or name.startswith(e.name + ".")):
                 raise RegistryError(f"command module {name} is missing ({e})") from None
             raise
         hook = getattr(module, "register", None)
