@@ -1,0 +1,154 @@
+"""End to end without hardware: `legs robot trials` on the virtual robot, a Motive take made from the
+simulation's body pose, `legs robot analyse` to a Table 5 that matches the simulation's own velocity.
+"""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from robot.trials import TrialPlan, frange, open_session, read_manifest, run_session, trial_name
+from tests.mocap_helpers import take_from_ground_truth
+
+DESIGN = ("0.06", "0.06", "0.9", "0.0", "0.4")  # a training design of the shipped policy
+# Tolerances of the analysed steady-state means against the simulation's own body velocity (the
+# virtual robot's ground truth at the same ticks): the take is resampled from 100 Hz ticks to
+# 120 Hz frames and differentiated, so the means agree to about a millimetre per second.
+VX_TOL_MPS = 0.01
+WZ_TOL_RADPS = 0.03
+
+
+def _legs(*args, timeout=300, **kw):
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    return subprocess.run([sys.executable, "-m", "laminate.cli", *map(str, args)], capture_output=True, text=True,
+                          env=env, timeout=timeout, **kw)
+
+
+@pytest.fixture(scope="module")
+def trial_dir(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("trials")
+    link = tmp / "robot"
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    console = open(tmp / "virtual.txt", "w")
+    virtual = subprocess.Popen([sys.executable, "-m", "laminate.cli", "robot", "virtual", *DESIGN, "--link", str(link),
+                                "--policy", "shipped", "--duration", "300"], env=env, stdout=console,
+                               stderr=subprocess.STDOUT, text=True)
+    try:
+        for _ in range(600):
+            if link.exists() or virtual.poll() is not None:
+                break
+            time.sleep(0.1)
+        assert link.exists(), (tmp / "virtual.txt").read_text()
+        out = tmp / "d_test"
+        done = 0
+        for _ in range(3):  # a trial the runtime stopped (a missed read on a busy machine) is run again
+            r = _legs("robot", "trials", "--port", link, "--policy", "shipped", *DESIGN, "--out", out,
+                      "--vx", "0.2,0.4", "--wz", "0", "--repeats", "1", "--pause", "0", "--soft-start", "1",
+                      "--label", "d_test")
+            assert r.returncode == 0, r.stderr[-3000:]
+            counts = json.loads(r.stdout.strip().splitlines()[-1])
+            done = counts["already_done"] + counts["completed"]
+            if done == 2:
+                break
+        assert done == 2, r.stderr[-3000:]
+        # running it again resumes: nothing left to do
+        again = _legs("robot", "trials", "--port", link, "--policy", "shipped", *DESIGN, "--out", out,
+                      "--vx", "0.2,0.4", "--wz", "0", "--repeats", "1", "--pause", "0", "--soft-start", "1")
+        assert again.returncode == 0, again.stderr[-3000:]
+        assert json.loads(again.stdout.strip().splitlines()[-1])["already_done"] == 2
+    finally:
+        virtual.send_signal(signal.SIGINT)
+        try:
+            virtual.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            virtual.kill()
+        console.close()
+    return out
+
+
+def _rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def test_trials_to_table5_with_motion_capture(trial_dir, tmp_path):
+    manifest = read_manifest(trial_dir)
+    assert [t["name"] for t in manifest["trials"]] == ["vx+0.20_wz+0.00_r1", "vx+0.40_wz+0.00_r1"]
+    logs = [trial_dir / t["log"] for t in manifest["trials"]]
+    take, take_t0 = take_from_ground_truth(logs, tmp_path / "take.csv", rate_hz=120.0, clock_error_s=0.3)
+    out = tmp_path / "analysis"
+    r = _legs("robot", "analyse", trial_dir, "--mocap", take, "--rigid-body", "robot", "--mocap-utc-offset", "0",
+              "--out", out, "--json")
+    assert r.returncode == 0, r.stderr[-3000:]
+    report = json.loads(r.stdout)
+    rows = _rows(out / "trials.csv")
+    assert len(rows) == 2
+    for row in rows:
+        assert row["velocity_source"] == str(take)
+        assert float(row["coverage"]) > 0.95  # the take ends with the last logged tick
+        assert abs(float(row["vx_mean"]) - float(row["truth_vx_mean"])) < VX_TOL_MPS, row
+        assert abs(float(row["wz_mean"]) - float(row["truth_wz_mean"])) < WZ_TOL_RADPS, row
+        assert float(row["power_w"]) > 0 and np.isfinite(float(row["cot"]))
+    # the robot walks forward at both commands (the shipped policy on a training design)
+    assert all(float(row["truth_vx_mean"]) > 0.05 for row in rows)
+    # the gyro found the take's 0.3 s clock error: the offsets are the simulated times of the trials' starts
+    for row, log in zip(rows, logs):
+        from robot.log import read_log
+        _, ticks, _ = read_log(log)
+        first = next(t for t in ticks if t["phase"] == "policy")
+        assert abs(float(row["offset_s"]) - (first["ground_truth"]["time_s"] - take_t0)) < 0.02
+    t5 = report["table5"][0]
+    assert t5["label"] == "d_test"
+    best = max(rows, key=lambda rw: abs(float(rw["vx_mean"])))
+    assert t5["vx_max_mps"] == pytest.approx(abs(float(best["vx_mean"])), abs=1e-5)
+    assert t5["vx_max_cmd"] == [float(best["vx_cmd"]), 0.0]
+    for name in ("table5.csv", "table5.md", "fig9.csv", "fig9.png", "real_world.json"):
+        assert (out / name).stat().st_size > 0
+    # the same folder analysed from the virtual robot's ground truth alone (no mocap)
+    r = _legs("robot", "analyse", trial_dir, "--out", tmp_path / "truth", "--json")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert {row["velocity_source"] for row in _rows(tmp_path / "truth" / "trials.csv")} == {"ground truth"}
+
+
+def test_mocap_that_does_not_overlap_the_logs(trial_dir, tmp_path):
+    manifest = read_manifest(trial_dir)
+    logs = [trial_dir / t["log"] for t in manifest["trials"]]
+    take, _ = take_from_ground_truth(logs, tmp_path / "late.csv", clock_error_s=3600.0)
+    r = _legs("robot", "analyse", trial_dir, "--mocap", take, "--rigid-body", "robot", "--mocap-utc-offset", "0",
+              "--out", tmp_path / "a")
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "do not overlap in time" in lines[0] and "Traceback" not in r.stderr
+    assert not (tmp_path / "a" / "table5.csv").exists()
+
+
+def test_session_resumes_and_refuses_another_design(tmp_path):
+    """The manifest logic alone (no robot): a failed trial is offered again, a finished one never."""
+    plan = TrialPlan(vx_mps=frange("-0.2:0.2:0.2", "--vx"), wz_radps=(0.0,), repeats=2, duration_s=2.0)
+    assert len(plan.trials()) == 6
+    design = [0.06, 0.06, 0.9, 0.0, 0.4]
+    manifest = open_session(tmp_path, design, "pol", plan)
+    calls = []
+
+    def run_one(command, log):
+        calls.append(log.name)
+        log.write_text("")
+        return {"reason": "fault: tilt" if len(calls) == 2 else "done", "kind": "fault" if len(calls) == 2 else "done"}
+
+    counts = run_session(tmp_path, manifest, plan, run_one, lambda what: "", say=lambda m: None)
+    assert counts["run"] == 6 and counts["completed"] == 5
+    calls.clear()
+    counts = run_session(tmp_path, open_session(tmp_path, design, "pol", plan), plan, run_one, lambda what: "",
+                         say=lambda m: None)
+    assert calls == [f"{trial_name(-0.2, 0.0, 2)}.jsonl"] and counts["already_done"] == 5
+    from laminate.errors import InputError
+    with pytest.raises(InputError, match="another design"):
+        open_session(tmp_path, [0.04, 0.02, 0.3, 0.1, 0.4], "pol", plan)
+    with pytest.raises(InputError, match="--vx"):
+        frange("0.8:-0.8:0.2", "--vx")
