@@ -47,6 +47,11 @@ table.data td.tag{text-align:left;font-weight:600}
 """
 
 SORT_JS = """
+window.addEventListener('load',function(){  // what rendered, for a quick check (and the browser test)
+  var ok=0; Array.from(document.images).forEach(function(i){if(i.complete&&i.naturalWidth>0)ok++;});
+  document.body.setAttribute('data-images',document.images.length); document.body.setAttribute('data-images-rendered',ok);
+  document.body.setAttribute('data-table-rows',document.querySelectorAll('#metrics tbody tr').length);
+});
 document.querySelectorAll('table.data').forEach(function(t){
   t.querySelectorAll('th').forEach(function(th,col){
     th.addEventListener('click',function(){
@@ -61,6 +66,7 @@ document.querySelectorAll('table.data').forEach(function(t){
       rows.forEach(function(r){body.appendChild(r);});
     });
   });
+  t.setAttribute('data-sortable','1');
 });
 """
 
