@@ -64,11 +64,48 @@ def _run_eval(args) -> int:
 # --- legs curate (metrics, selection, trends, figures, report: curate/curation.py) -------------
 
 def _register_curate(sub) -> None:
-    p = sub.add_parser("curate", help="metrics, standout designs, trends, figures and report from eval_cells.csv")
+    p = sub.add_parser(
+        "curate", help="metrics, standout designs, trends, figures and report from eval_cells.csv",
+        description="From an evaluation of every design (eval_cells.csv: one row per command cell) write into "
+                    "--out DIR: metrics.csv, selection.json (standouts vx, wz, cot; niche designs; your --select), "
+                    "trends.json, figures (PNG and SVG), selected_legs.csv and report.html. Nothing in DIR is "
+                    "half-written if the run fails.")
+    p.add_argument("cells", metavar="EVAL_CELLS.csv", help="the evaluation (columns travel_offset..series_stiffness, "
+                   "vx_cell, wz_cell, episodes, score, cot, feasible, then any extras)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
+    p.add_argument("--select", action="append", default=[], metavar="NAME=max|min:COLUMN[@vx|@wz|@cot]",
+                   help="also select the design with the largest/smallest metrics.csv COLUMN, optionally within "
+                        "a standout's top set (repeatable), e.g. light=min:kp_r2_n_per_m@vx")
+    p.add_argument("--fab", action="store_true", help="also write fabrication files and the MJCF robot of every "
+                   "selected design into DIR/standouts/NAME/")
+    p.add_argument("--real", metavar="CSV|DIR", default=None,
+                   help="real-robot results per command (columns travel_offset..series_stiffness, vx_cmd_mps, "
+                        "wz_cmd_radps, velocity_reward, cot), or a `legs robot analyse` folder holding "
+                        "real_per_command.csv; they join Fig. 9")
+    p.add_argument("--json", action="store_true", help="print the run's summary as JSON on the last line")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_run_curate)
 
 
 def _run_curate(args) -> int:
+    import json
+    import sys
+
     from laminate.errors import InputError
 
-    raise InputError("legs curate: not built yet")
+    from .curation import CurateOptions, curate
+    from .select import UserSelection
+
+    user = tuple(UserSelection.parse(s) for s in args.select)
+    names = [u.name for u in user]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise InputError(f"--select: name(s) given twice: {', '.join(dup)}")
+    progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    summary = curate(args.cells, args.out, CurateOptions(select=user, fab=args.fab, real=args.real), progress)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"curated {summary['metrics']['designs']} designs in {summary['seconds']['total']:.1f} s: "
+              f"{summary['out']}/report.html")
+    return 0
