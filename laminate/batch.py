@@ -20,6 +20,7 @@ from pathlib import Path
 from .design import RESULT_FIELDS, Design, LegRecord, Shape, format_csv
 from .errors import InputError
 from .fileio import atomic_write
+from .materials import DEFAULT_STACK
 from .resolve import DEFAULT_ATTEMPTS, solve_leg, worst_violation
 
 
@@ -33,17 +34,18 @@ class BatchResult:
 
 
 def solve_row(task: tuple) -> dict:
-    """One row (index, design values, seed, attempts) -> its journal entry. Runs in a worker process."""
-    index, values, seed, attempts = task
-    res = solve_leg(Design(*values), seed=seed, attempts=attempts)
+    """One row (index, design values, seed, attempts, stack) -> its journal entry. Runs in a worker process."""
+    index, values, seed, attempts, stack = task
+    res = solve_leg(Design(*values), seed=seed, attempts=attempts, stack=stack)
     name, excess = worst_violation(res.leg)
     return {"index": index, "shape": [float(v) for v in res.leg.shape.as_array()],
             "cost": float(res.leg.link_length_cost), "valid": bool(res.valid), "source": res.source,
             "worst_constraint": name, "worst_excess": excess if excess != float("inf") else None}
 
 
-def _journal_key(designs: list, seed: int, attempts: int) -> str:
-    text = json.dumps([[list(map(float, d.as_array())) for d in designs], seed, attempts])
+def _journal_key(designs: list, seed: int, attempts: int, stack) -> str:
+    text = json.dumps([[list(map(float, d.as_array())) for d in designs], seed, attempts,
+                       None if stack is None else stack.to_json()])
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -87,9 +89,10 @@ def _progress(stream, total: int):
 
 
 def solve_designs(records: list[LegRecord], out: str | Path, workers: int | None = None, seed: int = 0,
-                  attempts: int = DEFAULT_ATTEMPTS, stream=sys.stderr) -> BatchResult:
+                  attempts: int = DEFAULT_ATTEMPTS, stack=None, stream=None) -> BatchResult:
     """Solve the design of every record into `out` (designs-file format plus RESULT_FIELDS columns,
-    rows in input order; a row without a valid leg keeps its best shape with valid 0)."""
+    rows in input order; a row without a valid leg keeps its best shape with valid 0). `stack`: the
+    LayerStack to solve for (None: the paper's); another stack's name goes into the `stack` column."""
     workers = (os.cpu_count() or 1) if workers is None else workers
     if workers < 1:
         raise InputError(f"--workers: must be >= 1, got {workers}")
@@ -98,12 +101,12 @@ def solve_designs(records: list[LegRecord], out: str | Path, workers: int | None
     out = Path(out)
     designs = [r.design for r in records]
     journal_path = out.with_name(f".{out.name}.journal")
-    key = _journal_key(designs, seed, attempts)
+    key = _journal_key(designs, seed, attempts, stack)
     entries = _read_journal(journal_path, key)
     from_journal = len(entries)
     t0 = time.perf_counter()
-    show = _progress(stream, len(designs))
-    todo = [(i, tuple(d.as_array().tolist()), seed, attempts) for i, d in enumerate(designs) if i not in entries]
+    show = _progress(sys.stderr if stream is None else stream, len(designs))
+    todo = [(i, tuple(d.as_array().tolist()), seed, attempts, stack) for i, d in enumerate(designs) if i not in entries]
     with open(journal_path, "r+b" if entries else "wb") as fh:
         if entries:  # keep the good lines, drop a torn tail
             good = b"".join(json.dumps(e).encode() + b"\n" for e in entries.values())
@@ -129,8 +132,9 @@ def solve_designs(records: list[LegRecord], out: str | Path, workers: int | None
                 for fut in as_completed([pool.submit(solve_row, t) for t in todo]):
                     done(fut.result())
     solved = [entries[i] for i in range(len(designs))]
-    text = _with_results(format_csv([LegRecord(d, Shape(*e["shape"]), e["cost"]) for d, e in zip(designs, solved)]),
-                         solved)
+    name = None if stack is None or stack.name == DEFAULT_STACK else stack.name
+    text = _with_results(format_csv([LegRecord(d, Shape(*e["shape"]), e["cost"], name)
+                                     for d, e in zip(designs, solved)]), solved)
     atomic_write(out, text)
     journal_path.unlink()
     valid = sum(e["valid"] for e in solved)

@@ -77,7 +77,7 @@ def cmd_solve(args) -> int:
 def cmd_solve_batch(args) -> int:
     from .batch import solve_designs
     from .fileio import ensure_writable_file
-    from .resolve import read_designs
+    from .resolve import read_designs, stack_from_args
 
     if args.out is None:
         raise InputError("--out: a batch solve (--designs without --row) needs --out SOLVED.csv")
@@ -87,7 +87,8 @@ def cmd_solve_batch(args) -> int:
         raise InputError(f"--workers: must be >= 1, got {args.workers}")
     records = read_designs(args.designs, read_shapes=False)
     out = ensure_writable_file(args.out)
-    res = solve_designs(records, out, workers=args.workers, seed=args.seed, attempts=args.attempts)
+    res = solve_designs(records, out, workers=args.workers, seed=args.seed, attempts=args.attempts,
+                        stack=stack_from_args(args))
     summary = {"rows": res.rows, "valid": res.valid, "from_journal": res.from_journal,
                "wall_s": round(res.wall_s, 3), "out": str(res.out)}
     if args.json:
