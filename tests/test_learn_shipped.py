@@ -19,13 +19,27 @@ def test_shipped_policy_loads_and_runs(tmp_path):
     assert out.shape == (4, 8) and np.isfinite(out).all() and (np.abs(out) <= 1).all()
 
 
-def test_shipped_policy_walks_three_designs():
-    """On the designs it was trained on (its contract lists them; shapes from the shipped space):
-    v_x = ±0.2 m/s for 2 s from standing, flat floor, no noise; mean v_x over the last second within
-    0.1 m/s of the command, body never tips; at least three designs."""
+def readme_walking_claim() -> tuple[int, int]:
+    """(walking, trained) as the README states them: "N of M training designs walk"."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    found = re.findall(r"(\d+) of (\d+) training designs walk", text)
+    assert len(found) == 1, f"the README should state once how many training designs walk, found {found}"
+    return int(found[0][0]), int(found[0][1])
+
+
+def test_shipped_policy_walks_as_many_designs_as_the_readme_says():
+    """On the designs it was trained on (its contract lists them, with their shapes): v_x = ±0.2 m/s for
+    2 s from standing, flat floor, no noise; mean v_x over the last second within 0.1 m/s of the
+    command, body never tips. As many designs walk as the README states (12 of 12)."""
     from learn.walkcheck import WalkCheck, check_walking, format_table, training_legs
 
+    walking, trained = readme_walking_claim()
     contract = json.loads((SHIPPED_DIR / "contract.json").read_text())
     assert contract["observation"]["size"] == 37
-    results = check_walking(SHIPPED_DIR, training_legs(contract), WalkCheck(0.2, 2.0, 0.1))
-    assert sum(r["walks"] for r in results) >= 3, format_table(results, WalkCheck())
+    legs = training_legs(contract)
+    assert len(legs) == trained
+    results = check_walking(SHIPPED_DIR, legs, WalkCheck(0.2, 2.0, 0.1))
+    assert sum(r["walks"] for r in results) >= walking, format_table(results, WalkCheck())
