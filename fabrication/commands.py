@@ -92,7 +92,8 @@ def prbm_main(args) -> int:
     stack = stack_from_args(args)
     if args.fiberglass_strength_mpa is not None:
         base = stack
-        fg = replace(base.core[0].material, flexural_strength_pa=args.fiberglass_strength_mpa * 1e6)
+        fg = replace(base.core[0].material, flexural_strength_pa=args.fiberglass_strength_mpa * 1e6,
+                     lengthwise_flexural_strength_pa=None)
         stack = replace(base, core=tuple(replace(l, material=fg) if l.material.name == "fiberglass" else l
                                          for l in base.core),
                         stiffener=replace(base.stiffener, material=fg))
@@ -138,8 +139,9 @@ def register(sub) -> None:
     q.add_argument("--max-angle-deg", type=float, default=None, help="flag pseudo-rigid angles above this (default 64.3)")
     q.add_argument("--servo-torque", type=float, default=None, help="knee servo torque through the series spring, N·m "
                    "(default 0.577, the identified max output)")
-    q.add_argument("--fiberglass-strength-mpa", type=float, default=None, help="fiberglass flexural strength "
-                   "(default 310 MPa, crosswise)")
+    q.add_argument("--fiberglass-strength-mpa", type=float, default=None, help="fiberglass flexural strength in "
+                   "every direction (default: the stack's, 379 MPa along the strips, which the cut plan lays "
+                   "lengthwise; 310 MPa crosswise)")
     _loads_argument(q)
     q.set_defaults(func=prbm_main)
 

@@ -97,8 +97,10 @@ def plan_markdown(leg, layout, bom, printed, prbm, files, label: str, accepted: 
           f"Ø{HOLE_TABLE['dowel_press'].diameter_m * 1e3:.2f} mm holes at " +
           ", ".join(f"({x * 1e3:.1f}, {y * 1e3:.1f})" for x, y in pins) + " mm (panel corner = file origin).", "",
           "3. **Laser cut** every layer file `NN_<layer>.dxf` (or the `.svg`; its colours are the DXF's) and "
-          "`body_plates.dxf` on the stiffener sheet. Run the operations in this order (one DXF layer and colour each):",
-          ""]
+          "`body_plates.dxf` on the stiffener sheet. **Lay every fiberglass sheet with its lengthwise (warp) "
+          "direction, as the supplier marks it, along the files' x axis**: every strip is nested along x, and the "
+          "flexure check counts on the sheet's lengthwise flexural strength. Run the operations in this order (one "
+          "DXF layer and colour each):", ""]
     for op, aci in OPERATIONS.items():
         L.append(f"   - `{op}` (colour {aci}, RGB {operation_rgb(aci)})")
     L += ["", "   | # | layer | material | thickness | cut length |", "   |---|---|---|---:|---:|"]

@@ -33,16 +33,24 @@ class Material:
     name: str
     density_kg_m3: float
     youngs_modulus_pa: float  # value the PRBM uses (calibrated for fiberglass)
-    flexural_strength_pa: float
+    flexural_strength_pa: float  # the weaker (crosswise) direction of the sheet
     role: str = "structure"  # structure | hinge | adhesive
+    lengthwise_flexural_strength_pa: float | None = None  # along the sheet's lengthwise (warp) direction
 
     def __post_init__(self):
-        for attr in ("density_kg_m3", "youngs_modulus_pa", "flexural_strength_pa"):
+        for attr in ("density_kg_m3", "youngs_modulus_pa", "flexural_strength_pa") + (
+                ("lengthwise_flexural_strength_pa",) if self.lengthwise_flexural_strength_pa is not None else ()):
             v = getattr(self, attr)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InputError(f"material {self.name}: {attr} must be a number > 0, got {v!r}")
         if self.role not in ("structure", "hinge", "adhesive"):
             raise InputError(f"material {self.name}: role must be structure, hinge or adhesive, got {self.role!r}")
+
+    def strength_pa(self, lengthwise: bool) -> float:
+        """Flexural strength of a strip cut along the sheet's lengthwise direction, or the weaker one."""
+        if lengthwise and self.lengthwise_flexural_strength_pa is not None:
+            return self.lengthwise_flexural_strength_pa
+        return self.flexural_strength_pa
 
 
 @dataclass(frozen=True)
@@ -151,7 +159,8 @@ class LayerStack:
         return cls(core, layer(data["stiffener"], "stiffener"), **extra)
 
 
-FIBERGLASS = Material("fiberglass", 1820.0, 10.3e9, 310e6)  # G10/FR4, crosswise strength (conservative)
+# G10/FR4: flexural strength 310 MPa crosswise, 379 MPa lengthwise (datasheet values, fabrication notes).
+FIBERGLASS = Material("fiberglass", 1820.0, 10.3e9, 310e6, lengthwise_flexural_strength_pa=379e6)
 POLYESTER = Material("polyester", 1390.0, 4.9e9, 98e6, role="hinge")  # Dura-Lar, stress at 5 % strain
 ADHESIVE = Material("adhesive", 1000.0, 1e6, 1e6, role="adhesive")
 

@@ -49,10 +49,16 @@ class PrbmLimits:
     servo_torque_nm: float = SERVO_MAX_TORQUE_NM
     hinge_strain_limit: float = 0.03  # polyester bending strain at the fold
     robot_mass_kg: float = 0.5  # platform.md: 0.45 to 0.5 kg with legs (the heavier end)
+    # The cut plan lays every fiberglass sheet with its lengthwise direction along the panel's x axis, and
+    # every strip is nested along x, so a flexure bends with the sheet's lengthwise strength. False: the
+    # weaker crosswise value (for sheets cut without regard to direction).
+    strips_lengthwise: bool = True
     trot_peak_force_factor: float = math.pi / 4  # peak foot force / robot weight in a trot (docstring)
 
     def __post_init__(self):
         for name, v in asdict(self).items():
+            if isinstance(v, bool):
+                continue
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InputError(f"prbm limits: {name} must be a positive number, got {v}")
 
@@ -140,8 +146,11 @@ class PrbmReport:
                 rows.append(f"{h.part + ' ' + h.joint:16} {math.degrees(h.fold_min_rad):6.1f}..{math.degrees(h.fold_max_rad):5.1f} "
                             f"{h.free_length_m * 1e3:8.2f} {h.strain * 100:9.2f}  {'ok' if h.ok else 'FLAG: ' + '; '.join(h.flags)}")
         rows.append("")
-        rows.append(f"required safety factor {self.limits.min_safety_factor:g} against the flexural strength on the "
-                    "load cases that count; 'info' rows are reported, never flagged")
+        grain = ("lengthwise (sheets laid with their lengthwise direction along the strips)"
+                 if self.limits.strips_lengthwise else "crosswise")
+        strengths = sorted({f"{f.flexural_strength_pa / 1e6:.0f} MPa" for f in self.flexures})
+        rows.append(f"required safety factor {self.limits.min_safety_factor:g} against the {grain} flexural strength "
+                    f"({', '.join(strengths)}) on the load cases that count; 'info' rows are reported, never flagged")
         rows += ["FLAG " + line for line in self.flag_lines()] or ["all within limits"]
         return "\n".join(rows)
 
@@ -160,7 +169,7 @@ def check_flexure(name, layer, torque_nm, load_case, length_m, width_m, limits: 
     theta = abs(torque_nm) / k
     m = root_moment(torque_nm, length_m, theta, gamma, extension_m)
     sigma = float(root_bending_stress(m, width_m, t))
-    strength = layer.material.flexural_strength_pa
+    strength = layer.material.strength_pa(limits.strips_lengthwise)
     sf = strength / sigma if sigma > 0 else math.inf
     flags, fixes = list(extra_flags), []
     if sf < limits.min_safety_factor:

@@ -24,7 +24,7 @@ def leg_report(leg: Leg) -> str:
         mark = "yes" if ch.ok else f"NO (off by {ch.excess():.4g})"
         lines.append(f"  {ch.name:<32s} {ch.value:11.5f}  {ch.limit:<16s} {mark}")
     lines.append("springs (PRBM):")
-    fiberglass = c.stack.layer(c.stack.thick_spring_layer).material.flexural_strength_pa
+    fiberglass = c.stack.layer(c.stack.thick_spring_layer).material.strength_pa(lengthwise=True)
     if leg.has_parallel_spring:
         tau = float(abs(leg.parallel_joint_torque).max())
         sigma = float(root_bending_stress(tau, c.spring_width_m, c.t_thin_m))

@@ -73,7 +73,6 @@ from .servo import SERVO_NOMINAL, ServoParams
 from .terrain import TerrainConfig, heightfield_heights, tilted_gravity
 
 GRAVITY_M_S2 = 9.81
-DENSITY_KG_M3 = 1820.0  # laminate and printed parts (platform.md)
 
 # Body parts (platform.md): name -> (full size, position, mass).
 BODY_PARTS = (
@@ -94,8 +93,6 @@ KNEE_SERVO_OFFSET_M = 0.0075  # servo centre from the knee axis, toward the hip
 KNEE_SERVO_LATERAL_M = 0.028  # outboard of the leg's mid-plane (assumption: see README_contract)
 FEMUR_PLATE_LATERAL_M = 0.01565  # outboard too: the knee servo sits flush on the plate
 FEMUR_PLATE_WIDTH_M = 0.016
-FEMUR_PLATE_THICKNESS_M = 0.0017
-STIFFENER_THICKNESS_M = 0.0017
 STAND_HEIGHT_M = 0.4  # body height with RobotConfig(fixed_body=True)
 PHANTOM_MASS_KG = 1e-6  # inert parallel-spring links of legs without one
 PHANTOM_ARMATURE = 1e-7
@@ -227,22 +224,25 @@ def _box_leg_parts(leg: Leg) -> dict:
     """
     c = leg.constants
     w = c.spring_width_m
-    rigid_t = c.laminate_thickness_m + STIFFENER_THICKNESS_M
+    stiffener = c.stack.stiffener
+    rigid_t = c.laminate_thickness_m + stiffener.thickness_m
+    density = stiffener.material.density_kg_m3  # fiberglass (platform.md: 1820 kg/m³)
+    plate_t = stiffener.thickness_m  # the femur plate is cut from the stiffener sheet
     out = {}
     for p0n, p1n in leg.links:
         p0, p1 = (np.append(leg.points[n][0], 0.0) for n in (p0n, p1n))
         t = c.laminate_thickness_m if (p0n, p1n) in (("a", "j"), ("g", "h")) else rigid_t
         d = p1 - p0
         length = float(np.hypot(d[0], d[1])) + t
-        m = DENSITY_KG_M3 * w * t * length
+        m = density * w * t * length
         rot = _rot_z(math.atan2(d[1], d[0]))
         out[f"{p0n}-{p1n}"] = Part(f"{p0n}-{p1n}", m, (p0 + p1) / 2, _box_inertia(m, (length, t, w), rot))
     a, o = np.append(leg.points["a"][0], 0.0), np.append(leg.hip, FEMUR_PLATE_LATERAL_M)
     a[2] = FEMUR_PLATE_LATERAL_M
     d = o - a
     length = float(np.hypot(d[0], d[1])) + FEMUR_PLATE_WIDTH_M
-    m = DENSITY_KG_M3 * FEMUR_PLATE_WIDTH_M * FEMUR_PLATE_THICKNESS_M * length
-    out["femur"] = Part("femur", m, (a + o) / 2, _box_inertia(m, (length, FEMUR_PLATE_WIDTH_M, FEMUR_PLATE_THICKNESS_M),
+    m = density * FEMUR_PLATE_WIDTH_M * plate_t * length
+    out["femur"] = Part("femur", m, (a + o) / 2, _box_inertia(m, (length, FEMUR_PLATE_WIDTH_M, plate_t),
                                                               _rot_z(math.atan2(d[1], d[0]))))
     return out
 
@@ -477,7 +477,8 @@ def _add_leg(spec: mujoco.MjSpec, body, name: str, leg: Leg, config: RobotConfig
     bit = LEG_BIT[name]
     servo = config.servo
     c = leg.constants
-    rigid_t = c.laminate_thickness_m + STIFFENER_THICKNESS_M
+    rigid_t = c.laminate_thickness_m + c.stack.stiffener.thickness_m
+    plate_t = c.stack.stiffener.thickness_m  # femur plate: the stiffener sheet
     w = c.spring_width_m
     axis = [0.0, -1.0, 0.0]
     solref = [config.solref_timeconst_s, config.solref_dampratio]
@@ -535,8 +536,8 @@ def _add_leg(spec: mujoco.MjSpec, body, name: str, leg: Leg, config: RobotConfig
     femur = body.add_body(name=f"{name}_femur", pos=list(HIP_POSITIONS[name]), quat=quat)
     hinge(femur, f"{name}_hip", damping=servo.damping_nms_per_rad, armature=servo.armature_kgm2,
           frictionloss=servo.frictionloss_nm, limited=mujoco.mjtLimited.mjLIMITED_FALSE)
-    centre, q, half = _link_box(a, o, FEMUR_PLATE_WIDTH_M, FEMUR_PLATE_THICKNESS_M)
-    half = [half[0], FEMUR_PLATE_THICKNESS_M / 2, FEMUR_PLATE_WIDTH_M / 2]
+    centre, q, half = _link_box(a, o, FEMUR_PLATE_WIDTH_M, plate_t)
+    half = [half[0], plate_t / 2, FEMUR_PLATE_WIDTH_M / 2]
     centre = centre + np.array([0.0, outboard * FEMUR_PLATE_LATERAL_M, 0.0])
     collide(femur.add_geom(name=f"{name}_femur_plate", type=mujoco.mjtGeom.mjGEOM_BOX, pos=centre.tolist(),
                            quat=q, size=half, mass=0.0, rgba=[0.3, 0.5, 0.3, 1.0]))

@@ -19,20 +19,23 @@ def test_hand_computed_flexure():
     σ = 6·M/(0.015·0.00045²) = 114.96 MPa; SF = 310/114.96 = 2.6966.
     """
     layer = Layer("fiberglass_thin", FIBERGLASS, 0.45e-3)
-    f = check_flexure("test", layer, 0.05, "hand", 0.02, 0.015, PrbmLimits(), 0.85, 2.65)
+    f = check_flexure("test", layer, 0.05, "hand", 0.02, 0.015, PrbmLimits(strips_lengthwise=False), 0.85, 2.65)
     assert f.stiffness_nm_per_rad == pytest.approx(0.1321355, rel=1e-6)
     assert f.pseudo_rigid_angle_rad == pytest.approx(0.378399, rel=1e-5)
     assert f.root_moment_nm == pytest.approx(0.0581993, rel=1e-6)
     assert f.root_stress_pa == pytest.approx(114.96e6, rel=1e-4)
     assert f.safety_factor == pytest.approx(2.6966, rel=1e-4)
     assert f.ok
+    # cut along the sheet's lengthwise direction (the plan's default): 379 MPa
+    assert check_flexure("test", layer, 0.05, "hand", 0.02, 0.015, PrbmLimits(), 0.85, 2.65).safety_factor == \
+        pytest.approx(379 / 114.96, rel=1e-4)
     # no angle, no extension: the root moment is T/γ
     assert root_moment(0.1, 0.02, 0.0, 0.85) == pytest.approx(0.1 / 0.85)
 
 
 def test_limits_raise_clear_flags():
     layer = Layer("fiberglass_thin", FIBERGLASS, 0.45e-3)
-    f = check_flexure("test", layer, 0.05, "hand", 0.02, 0.015, PrbmLimits(min_safety_factor=3.0,
+    f = check_flexure("test", layer, 0.05, "hand", 0.02, 0.015, PrbmLimits(min_safety_factor=3.0, strips_lengthwise=False,
                                                                              max_pseudo_rigid_angle_rad=0.2), 0.85, 2.65)
     assert not f.ok and len(f.flags) == 2
     assert any("safety factor 2.70 < 3" in x for x in f.flags) and any("pseudo-rigid angle 22°" in x for x in f.flags)
