@@ -220,3 +220,16 @@ def test_resolve_leg_raises_no_valid_leg(designs_csv):
     args = p.parse_args(list(KNOWN))
     assert args.attempts == DEFAULT_ATTEMPTS and args.seed == 0
     assert evaluate(res.leg.design, res.leg.shape).valid is False
+
+
+@pytest.mark.parametrize("form", ["shipped numbers", "designs row with shape", "off-grid numbers"])
+def test_play_names_the_leg_like_every_command(form, tmp_path, designs_csv, capsys):
+    from learn.export import shipped_available
+
+    if not shipped_available():
+        pytest.skip("no shipped policy")
+    args, expected = FORMS[form]
+    video = tmp_path / "walk.mp4"
+    assert main(["play", "shipped", *args(designs_csv), "--duration", "0.1", "--video", str(video)]) == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert expected in result["leg"] and video.stat().st_size > 0
