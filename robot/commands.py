@@ -65,6 +65,8 @@ def register(sub) -> None:
     p.add_argument("--min-voltage", type=float, default=9.9, metavar="V", help="stop below this battery voltage")
     p.add_argument("--max-temperature", type=float, default=70.0, metavar="C", help="stop above this servo temperature")
     p.add_argument("--watchdog", type=float, default=0.1, metavar="S", help="servo bus watchdog (default 0.1 s)")
+    p.add_argument("--max-missed-reads", type=int, default=3, metavar="N",
+                   help="stop after N missed reads in a row (default 3; the ones before hold the last goals)")
     p.add_argument("--sensor-delay", type=float, default=None, metavar="S",
                    help="extra delay of the sensed terms (default: the contract's robot.sensor_delay_s, 0)")
     p.add_argument("--no-fast-sync-read", action="store_true", help="use plain sync read only")
@@ -172,7 +174,8 @@ def cmd_run(args) -> int:
         delay = float(contract.get("conventions", {}).get("robot", {}).get("sensor_delay_s", 0.0))
     config = RunConfig(duration_s=args.duration, watchdog_s=args.watchdog, sensor_delay_s=delay,
                        safety=SafetyConfig(soft_start_s=args.soft_start, tilt_limit_rad=math.radians(args.tilt_limit),
-                                           min_voltage_v=args.min_voltage, max_temperature_c=args.max_temperature))
+                                           min_voltage_v=args.min_voltage, max_temperature_c=args.max_temperature,
+                                           max_missed_reads=args.max_missed_reads))
     setup = ServoSetup(knee_range_rad=design[2], watchdog_s=args.watchdog)
     policy = OnnxPolicy(folder, contract)
     bus = _open_bus(args, fast=not args.no_fast_sync_read)

@@ -9,6 +9,7 @@ run began, monotonic), "deadline_s", "read_s", "infer_s", "write_s", "command" [
 "hardware_error" (8), "gravity_mps2", "gyro_rad_s" (IMU in body axes), "ground_truth"
 ({"time_s", "position_m", "quat_wxyz", "velocity_mps", "angular_velocity_rad_s"} from the virtual
 robot's board, or null)}.
+A tick whose read failed has "missed_read" (the reason) instead of the readings (goals held).
 Last line: {"stop": {"reason", "kind" ("done" | "signal" | "estop" | "fault"), "ticks", "t_s"}}.
 A log cut short (host killed) has no stop line; it reads as stopped with reason "log ends without a stop".
 """
@@ -113,7 +114,7 @@ def summarise(header: dict, ticks: list[dict], stop: dict) -> dict:
     """Numbers of a run: ticks, duration, loop timing, inference and bus times, tracking, power, velocity."""
     rate = float(header.get("rate_hz", 100.0))
     out = {"ticks": len(ticks), "duration_s": 0.0, "period_error_p50_ms": None, "period_error_p99_ms": None,
-           "stop_reason": stop.get("reason"), "stop_kind": stop.get("kind")}
+           "stop_reason": stop.get("reason"), "stop_kind": stop.get("kind"), "policy_ticks": 0, "missed_reads": 0}
     if not ticks:
         return out
     t = _column(ticks, "t_s")
@@ -131,6 +132,8 @@ def summarise(header: dict, ticks: list[dict], stop: dict) -> dict:
         if v.size:
             out[f"{key[:-2]}_p50_ms"] = float(np.percentile(v, 50))
             out[f"{key[:-2]}_p99_ms"] = float(np.percentile(v, 99))
+    out["missed_reads"] = sum(1 for tk in ticks if tk.get("missed_read"))
+    ticks = [tk for tk in ticks if not tk.get("missed_read")]
     policy = [k for k, tk in enumerate(ticks) if tk.get("phase") == "policy"]
     out["policy_ticks"] = len(policy)
     power = np.nansum(_column(ticks, "voltage_v", 8) * np.abs(_column(ticks, "current_a", 8)), axis=1)

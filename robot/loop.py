@@ -186,11 +186,17 @@ def run(bus: Bus, policy, contract: dict, design, source, log: TickLog, config: 
             try:
                 r = bus.read()
                 missed = 0
-            except BusError as e:
+            except BusError as e:  # hold the last goals (keeps the watchdog fed); stop after too many in a row
                 missed += 1
                 if missed >= config.safety.max_missed_reads:
-                    stop = Stop(str(e), "fault")
+                    stop = Stop(f"{e} ({missed} in a row)" if missed > 1 else str(e), "fault")
                     break
+                try:
+                    bus.write_goals(goal)
+                except BusError:
+                    pass
+                log.tick({"tick": k, "phase": "policy" if k >= soft_ticks else "soft_start", "t_s": t_start - t0,
+                          "deadline_s": deadline - t0, "missed_read": str(e), "command": [vx, wz], "goal_rad": goal})
                 k += 1
                 continue
             fault = reading_fault(r, config.safety)

@@ -1,7 +1,7 @@
 """Safety of a run: soft start, goal clamps and rate limit, and the stop conditions, each with its reason.
 
 Stops: tilt beyond `tilt_limit_rad`, a NaN (or infinite) observation or action, a missed read
-(`max_missed_reads` in a row), a servo's hardware error status, battery voltage below
+(`max_missed_reads` in a row; the ones before hold the last goals), a servo's hardware error status, battery voltage below
 `min_voltage_v`, a servo above `max_temperature_c`, an IMU that reports an error, a servo whose
 torque went off or whose bus watchdog fired. Signals and the e-stop key stop from the loop.
 """
@@ -27,7 +27,7 @@ class SafetyConfig:
     tilt_limit_rad: float = math.radians(45.0)
     min_voltage_v: float = 9.9  # 3S pack at 3.3 V per cell
     max_temperature_c: float = 70.0
-    max_missed_reads: int = 1
+    max_missed_reads: int = 3
 
     def __post_init__(self):
         checks = (("soft_start_s", 0.0, 60.0), ("max_goal_rate_rad_s", 0.1, 1000.0), ("tilt_limit_rad", 0.0, math.pi),

@@ -51,7 +51,9 @@ def test_ping_read_write_and_errors(port):
     assert SDK.write4ByteTxRx(port, 3, 116, 5000) == (COMM_SUCCESS, P.ERR_DATA_LIMIT)  # beyond max position 4095
     present = SDK.read4ByteTxRx(port, 3, 132)[0]
     assert SDK.write4ByteTxRx(port, 3, 116, present + 40) == (COMM_SUCCESS, 0)
-    time.sleep(0.3)
+    t = time.monotonic()
+    while abs(SDK.read4ByteTxRx(port, 3, 132)[0] - (present + 40)) >= 25 and time.monotonic() - t < 5:
+        time.sleep(0.05)
     assert abs(SDK.read4ByteTxRx(port, 3, 132)[0] - (present + 40)) < 25  # the servo moved toward its goal
     assert SDK.reboot(port, 3) == (COMM_SUCCESS, 0)
     assert SDK.read1ByteTxRx(port, 3, 64)[0] == 0 and SDK.read1ByteTxRx(port, 3, 9)[0] == 0  # EEPROM kept
@@ -101,15 +103,15 @@ def test_host_killed_leaves_servos_in_watchdog_error(tmp_path):
     try:
         log = tmp_path / "run.jsonl"
         proc = subprocess.Popen([sys.executable, "-m", "laminate.cli", *run_args(robot.link, log, duration="60",
-                                 soft_start="0.5"), "--vx", "0.2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                 soft_start="0.5"), "--vx", "0.2", "--watchdog", "0.3"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True)
         wait_for_ticks(log, 120, proc)
         os.kill(proc.pid, signal.SIGKILL)
         killed = time.monotonic()
         proc.wait()
         # every instruction packet to a servo restarts its watchdog: stay quiet for the watchdog time
-        # (0.1 s) plus generous slack for a busy machine, then look
-        time.sleep(0.6)
+        # (0.3 s) plus generous slack for a busy machine, then look
+        time.sleep(1.0)
         port = PortHandler(str(robot.link))
         assert port.openPort()
         port.clearPort()

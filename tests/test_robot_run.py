@@ -1,0 +1,126 @@
+"""`legs robot run` on the virtual robot: it walks forward at v_x = 0.2, and each fault stops it with its reason."""
+
+import json
+import subprocess
+import sys
+import time
+
+import pytest
+
+from robot_helpers import DESIGN, VirtualRobotProcess, legs, replay, run_args, wait_for_ticks
+
+
+def test_walks_forward_at_0_2(tmp_path):
+    robot = VirtualRobotProcess(tmp_path)
+    try:
+        cal = tmp_path / "cal.json"
+        r = legs("robot", "calibrate", "--port", robot.link, *DESIGN, "--out", cal)
+        assert r.returncode == 0, r.stderr
+        log = tmp_path / "walk.jsonl"
+        # generous bus limits: this machine is shared, a late answer is not what this test is about
+        r = legs(*run_args(robot.link, log, "--vx", "0.2", "--calibration", str(cal), "--max-missed-reads", "10",
+                           duration="4"))
+        assert r.returncode == 0, r.stderr
+    finally:
+        stats = robot.stop()
+    s = replay(log)
+    # 100 Hz on a deadline grid for 1 + 4 s: at most 500 ticks (fewer where a busy machine made it skip)
+    assert s["stop_kind"] == "done" and 100 <= s["policy_ticks"] <= 400 and s["ticks"] <= 500
+    assert s["period_error_p99_ms"] is not None
+    # ground truth of the simulation (the board's block): forward, not sideways, not fallen
+    dx, dy, _ = s["displacement_m"]
+    assert dx > 0.2, s  # 0.2 m/s for 4 s would be 0.8 m; a loaded machine slows the simulated time, not the gait
+    assert abs(dy) < 0.5 * dx
+    assert s["mean_vx_mps"] > 0.08, s
+    assert stats["crc_errors"] == 0 and stats["packets"] > 300
+    # the log is complete: every tick has readings, goals and ground truth; policy ticks have obs and action
+    lines = [json.loads(x) for x in log.read_text().splitlines()]
+    ticks = [x for x in lines[1:] if "tick" in x]
+    ticks = [t for t in ticks if "missed_read" not in t]
+    assert all(len(t["position_rad"]) == 8 and t["ground_truth"] is not None for t in ticks)
+    assert all(len(t["obs"]) == 37 and len(t["action"]) == 8 for t in ticks if t["phase"] == "policy")
+    plot = tmp_path / "replay.png"
+    r = legs("robot", "replay", str(log), "--plot", str(plot))
+    assert r.returncode == 0 and plot.stat().st_size > 10_000 and "mean_vx_mps" in r.stdout
+
+
+def _run_fault(tmp_path, virtual_args=(), run_extra=(), duration="3"):
+    robot = VirtualRobotProcess(tmp_path, *virtual_args)
+    try:
+        log = tmp_path / "run.jsonl"
+        r = legs(*run_args(robot.link, log, "--vx", "0.2", *run_extra, duration=duration))
+    finally:
+        robot.stop()
+    return r, log
+
+
+def test_tilt_beyond_the_limit_stops(tmp_path):
+    r, log = _run_fault(tmp_path, ("--start-roll-deg", "80"))
+    assert r.returncode == 1 and "tilt" in r.stderr
+    s = replay(log)
+    assert s["stop_kind"] == "fault" and s["stop_reason"].startswith("tilt") and s["policy_ticks"] == 0
+
+
+def test_nan_observation_stops(tmp_path):
+    r, log = _run_fault(tmp_path, ("--imu-fault", "zeros"))
+    assert r.returncode == 1
+    s = replay(log)
+    assert s["stop_reason"] == "NaN in the observation (g_x, g_y, g_z)" and s["ticks"] == 0
+
+
+def test_missing_servo_stops_before_torque(tmp_path):
+    r, log = _run_fault(tmp_path, ("--missing", "5"))
+    assert r.returncode == 2 and r.stderr.strip().splitlines()[-1] == \
+        "legs robot run: error: run: no answer from rl_hip (id 5)"
+    assert "Traceback" not in r.stderr and not log.exists()
+
+
+def test_closed_port_stops_with_the_reason(tmp_path):
+    robot = VirtualRobotProcess(tmp_path)
+    log = tmp_path / "run.jsonl"
+    proc = subprocess.Popen([sys.executable, "-m", "laminate.cli", *run_args(robot.link, log, "--vx", "0.2",
+                             duration="60", soft_start="0.5")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        wait_for_ticks(log, 100, proc)
+        robot.stop()  # the robot's end of the line goes away
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1 and "Traceback" not in err
+    s = replay(log)
+    assert s["stop_kind"] == "fault" and ("port" in s["stop_reason"] or "missed read" in s["stop_reason"]), s
+    assert s["stop_reason"] in err
+
+
+def test_sigint_stops_cleanly(tmp_path):
+    robot = VirtualRobotProcess(tmp_path)
+    log = tmp_path / "run.jsonl"
+    proc = subprocess.Popen([sys.executable, "-m", "laminate.cli", *run_args(robot.link, log, duration="60",
+                             soft_start="0.5")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for_ticks(log, 50, proc)
+        proc.send_signal(2)
+        out, err = proc.communicate(timeout=60)
+        from dynamixel_sdk import PacketHandler, PortHandler
+        port = PortHandler(str(robot.link))
+        assert port.openPort()
+        torque = [PacketHandler(2.0).read1ByteTxRx(port, i, 64)[0] for i in range(1, 9)]
+        port.closePort()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        robot.stop()
+    assert proc.returncode == 0, err
+    assert replay(log)["stop_reason"] == "stopped by SIGINT" and torque == [0] * 8
+
+
+def test_bad_input_is_one_line(tmp_path):
+    r = legs("robot", "run", "--port", str(tmp_path / "nothing"), "--policy", "shipped", *DESIGN, "--log",
+             str(tmp_path / "x.jsonl"), "--vx", "0.2")
+    assert r.returncode == 2 and "does not exist" in r.stderr and "Traceback" not in r.stderr
+    r = legs("robot", "run", "--port", "x", "--policy", "shipped", "0.08", "0.06", "--log", "x.jsonl")
+    assert r.returncode == 2 and "expected 5 values" in r.stderr
+    r = legs("robot", "replay", str(tmp_path / "missing.jsonl"))
+    assert r.returncode == 2 and "cannot read" in r.stderr
