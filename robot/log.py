@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -112,6 +113,12 @@ def _column(ticks: list[dict], key: str, width: int | None = None) -> np.ndarray
 
 def summarise(header: dict, ticks: list[dict], stop: dict) -> dict:
     """Numbers of a run: ticks, duration, loop timing, inference and bus times, tracking, power, velocity."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns (missing readings) give None/NaN
+        return _summarise(header, ticks, stop)
+
+
+def _summarise(header: dict, ticks: list[dict], stop: dict) -> dict:
     rate = float(header.get("rate_hz", 100.0))
     out = {"ticks": len(ticks), "duration_s": 0.0, "period_error_p50_ms": None, "period_error_p99_ms": None,
            "stop_reason": stop.get("reason"), "stop_kind": stop.get("kind"), "policy_ticks": 0, "missed_reads": 0}

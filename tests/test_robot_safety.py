@@ -1,0 +1,113 @@
+"""Safety checks, clamps, soft start, calibration and the tick log (no bus needed)."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from laminate.errors import InputError
+from robot.bus import Calibration, Readings, ServoSetup
+from robot.control_table import HW_OVERHEATING, HW_OVERLOAD
+from robot.log import TickLog, read_log, summarise
+from robot.loop import DelayLine
+from robot.safety import (SafetyConfig, action_fault, clamp_goals, observation_fault, reading_fault,
+                          soft_start_goal, tilt_rad)
+
+
+def readings(**kw):
+    base = dict(time_s=0.0, position_rad=np.zeros(8), velocity_rad_s=np.zeros(8), current_a=np.zeros(8),
+                voltage_v=np.full(8, 11.1), temperature_c=np.full(8, 35.0), hardware_error=np.zeros(8, int),
+                torque_on=np.ones(8, int), watchdog=np.full(8, 5), gravity_mps2=np.array([0, 0, 9.81]),
+                gyro_rad_s=np.zeros(3), imu_status=0, imu_calibration=0xFC, imu_samples=1, packet_errors=0)
+    base.update(kw)
+    return Readings(**base)
+
+
+def test_each_reading_fault_has_its_reason():
+    cfg = SafetyConfig()
+    assert reading_fault(readings(), cfg) is None
+    hw = np.zeros(8, int)
+    hw[3] = HW_OVERLOAD | HW_OVERHEATING
+    assert reading_fault(readings(hardware_error=hw), cfg) == "hardware error status: fr_knee: overheating, overload"
+    assert reading_fault(readings(voltage_v=np.full(8, 9.5)), cfg) == "low battery: 9.5 V < 9.9 V"
+    hot = np.full(8, 35.0)
+    hot[6] = 75
+    assert reading_fault(readings(temperature_c=hot), cfg) == "over-temperature: rr_hip at 75 degC > 70"
+    wd = np.full(8, 5)
+    wd[0] = -1
+    assert reading_fault(readings(watchdog=wd), cfg) == "bus watchdog error on fl_hip"
+    assert "IMU board" in reading_fault(readings(imu_status=2), cfg)
+
+
+def test_observation_and_action_faults():
+    cfg = SafetyConfig(tilt_limit_rad=math.radians(30))
+    labels = [f"x{i}" for i in range(4)]
+    assert observation_fault(np.zeros(4), labels, np.array([0, 0, -1.0]), cfg) is None
+    assert observation_fault(np.array([0, np.nan, 0, 0]), labels, np.array([0, 0, -1.0]), cfg) == \
+        "NaN in the observation (x1)"
+    tilted = np.array([math.sin(0.7), 0, -math.cos(0.7)])
+    assert abs(tilt_rad(tilted) - 0.7) < 1e-9
+    assert observation_fault(np.zeros(4), labels, tilted, cfg).startswith("tilt 40 deg")
+    assert action_fault(np.array([0.0, np.inf])) == "NaN in the policy's action"
+
+
+def test_clamps_rate_limit_and_soft_start():
+    lo, hi = ServoSetup(knee_range_rad=0.9).joint_limits_rad()
+    assert lo.tolist() == [-1.5, 0] * 4 and hi.tolist() == [1.5, 0.9] * 4
+    goal = clamp_goals(np.array([3.0, -1, 0.05, 2] * 2), np.zeros(8), lo, hi, 0.1)
+    assert goal.tolist() == [0.1, 0.0, 0.05, 0.1] * 2
+    start, target = np.zeros(8), np.ones(8)
+    assert soft_start_goal(start, target, 0.0, 2.0).tolist() == [0.0] * 8
+    assert np.allclose(soft_start_goal(start, target, 1.0, 2.0), 0.5)
+    assert soft_start_goal(start, target, 5.0, 2.0).tolist() == [1.0] * 8
+    with pytest.raises(InputError, match="tilt_limit_rad"):
+        SafetyConfig(tilt_limit_rad=-1)
+
+
+def test_calibration_from_standing_round_trips(tmp_path):
+    standing = np.array([0, 0.45] * 4)
+    ticks = np.array([2059, 2300, 2040, 1750, 2039, 2320, 2034, 1760])
+    cal = Calibration.from_standing(ticks, standing)
+    assert np.allclose(cal.to_rad(ticks), standing)
+    assert (cal.to_ticks(standing) == ticks).all()
+    path = cal.save(tmp_path / "cal.json")
+    again = Calibration.load(path)
+    assert again.offset_ticks == cal.offset_ticks and again.signs == cal.signs
+    path.write_text(json.dumps({"format": "other"}))
+    with pytest.raises(InputError, match="not a legs-robot-calibration"):
+        Calibration.load(path)
+    with pytest.raises(InputError, match="signs"):
+        Calibration(signs=(1, 2, 1, 1, 1, 1, 1, 1))
+
+
+def test_log_round_trip_and_a_torn_last_line(tmp_path):
+    log = TickLog(tmp_path / "run.jsonl", {"rate_hz": 100.0})
+    for k in range(20):
+        g = {"time_s": k * 0.01, "position_m": [0.01 * k, 0, 0.1], "quat_wxyz": [1, 0, 0, 0],
+             "velocity_mps": [1.0, 0, 0], "angular_velocity_rad_s": [0, 0, 0.5]}
+        log.tick({"tick": k, "phase": "policy" if k >= 10 else "soft_start", "t_s": k * 0.01 + (0.002 if k == 5 else 0),
+                  "deadline_s": k * 0.01, "read_s": 0.001, "infer_s": 0.0002 if k >= 10 else None, "write_s": 1e-4,
+                  "command": [0.2, 0], "obs": None, "action": None, "goal_rad": np.zeros(8),
+                  "position_rad": np.full(8, np.nan), "velocity_rad_s": np.zeros(8), "current_a": np.full(8, 0.1),
+                  "voltage_v": np.full(8, 10.0), "temperature_c": np.zeros(8), "hardware_error": np.zeros(8, int),
+                  "gravity_mps2": [0, 0, 9.8], "gyro_rad_s": [0, 0, 0], "ground_truth": g})
+    log.file.write('{"tick": 20, "pha')  # killed mid-line
+    log.file.close()
+    header, ticks, stop = read_log(tmp_path / "run.jsonl")
+    s = summarise(header, ticks, stop)
+    assert s["ticks"] == 20 and s["policy_ticks"] == 10 and s["stop_kind"] == "cut"
+    assert abs(s["period_error_p99_ms"] - 2.0) < 0.1 and s["period_error_p50_ms"] < 1e-6
+    assert s["mean_vx_mps"] == 1.0 and abs(s["mean_electrical_power_w"] - 8.0) < 1e-9
+    assert abs(s["displacement_m"][0] - 0.09) < 1e-9
+    (tmp_path / "bad.jsonl").write_text("hello\n")
+    with pytest.raises(InputError, match="not a legs-robot-log"):
+        read_log(tmp_path / "bad.jsonl")
+
+
+def test_delay_line_interpolates_and_starts_full():
+    d = DelayLine(0.015, 0.01)
+    assert d(np.array([1.0])).tolist() == [1.0]  # history filled with the first frame
+    assert d(np.array([3.0])).tolist() == [1.0]
+    assert d(np.array([5.0])).tolist() == [2.0]  # 1.5 ticks back: between 1 and 3
+    assert DelayLine(0.0, 0.01)(np.array([7.0])).tolist() == [7.0]
