@@ -314,6 +314,8 @@ def step_report(out: Path, source: str, fab: bool) -> dict:
 # -- step 7: fabrication files and MJCF of every selected design --------------------------------------
 
 def step_fab(out: Path, progress=None) -> dict:
+    """Fabrication outputs and robot.xml of every selected design into standouts/NAME/, and standouts/fab.json
+    saying for each name what was written or why it could not be (a leg may be valid but not fabricable)."""
     import mujoco
 
     from fabrication.build import build_outputs, write_outputs
@@ -321,25 +323,37 @@ def step_fab(out: Path, progress=None) -> dict:
 
     legs = selected_legs(out)
     done: dict[tuple, tuple] = {}
+    status: dict[str, dict] = {}
     t0 = time.perf_counter()
     for n, (name, (leg, info)) in enumerate(legs.items(), start=1):
         key = tuple(info["design"])
-        if not leg.valid:
-            _say(progress, f"  fab {name}: skipped, the leg is not valid ({info['source']})")
-            continue
         if key not in done:
-            files, summary = build_outputs(leg)
-            xml = export_xml(leg)
-            mujoco.MjModel.from_xml_string(xml)  # what a plain MuJoCo user will load
-            done[key] = (files, summary, xml)
-        files, summary, xml = done[key]
-        target = out / "standouts" / name
-        write_outputs(files, target)
-        atomic_write(target / "robot.xml", xml)
-        rate = n / (time.perf_counter() - t0)
-        _say(progress, f"  fab {name}: {len(files) + 1} files, BOM {summary['bom_total_usd']:.2f} USD "
-                       f"[{n}/{len(legs)}, ETA {(len(legs) - n) / rate:.0f} s]")
-    return {"fabricated": len(done)}
+            if not leg.valid:
+                done[key] = (None, f"the leg is not valid ({info['source']})")
+            else:
+                try:
+                    files, summary = build_outputs(leg)
+                    xml = export_xml(leg)
+                    mujoco.MjModel.from_xml_string(xml)  # what a plain MuJoCo user will load
+                    done[key] = ((files, summary, xml), "")
+                except InputError as e:
+                    done[key] = (None, str(e))
+        built, error = done[key]
+        if built is None:
+            status[name] = {"ok": False, "error": error}
+            line = f"not fabricated: {error}"
+        else:
+            files, summary, xml = built
+            target = out / "standouts" / name
+            write_outputs(files, target)
+            atomic_write(target / "robot.xml", xml)
+            status[name] = {"ok": True, "files": len(files) + 1, "bom_total_usd": summary["bom_total_usd"]}
+            line = f"{len(files) + 1} files, BOM {summary['bom_total_usd']:.2f} USD"
+        rate = n / max(time.perf_counter() - t0, 1e-9)
+        _say(progress, f"  fab {name}: {line} [{n}/{len(legs)}, ETA {(len(legs) - n) / rate:.0f} s]")
+    (out / "standouts").mkdir(exist_ok=True)
+    atomic_write(out / "standouts" / "fab.json", json.dumps(status, indent=1) + "\n")
+    return {"fabricated": sum(v["ok"] for v in status.values()), "not_fabricable": sum(not v["ok"] for v in status.values())}
 
 
 # -- the whole pipeline --------------------------------------------------------------------------------

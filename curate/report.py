@@ -94,17 +94,21 @@ def _figure(out: Path, stem: str, caption: str, ident: str) -> str:
             f'<span class="small">(figures/{stem}.png, .svg)</span></figcaption></figure>')
 
 
-def _commands(name: str, row: int, fab: bool) -> str:
+def _commands(name: str, row: int, fab: dict | None) -> str:
     lines = [f"legs fab --designs selected_legs.csv --row {row} --out fab_{name}",
              f"legs sim export --designs selected_legs.csv --row {row} --out {name}.xml"]
     text = "\n".join(lines)
-    done = (f'<div class="small">Already written by --fab: <a href="standouts/{_e(name)}/plan.md">standouts/'
-            f'{_e(name)}/</a> (cut files, printed parts, BOM, plan, robot.xml)</div>') if fab else ""
+    done = ""
+    if fab is not None and fab.get(name, {}).get("ok"):
+        done = (f'<div class="small">Written by --fab: <a href="standouts/{_e(name)}/plan.md">standouts/{_e(name)}/</a> '
+                f'(cut files, printed parts, BOM {fab[name]["bom_total_usd"]:.2f} USD, plan, robot.xml)</div>')
+    elif fab is not None and name in fab:
+        done = f'<div class="small"><b>Not fabricable as it is:</b> {_e(fab[name]["error"])}</div>'
     return (f'<div class="small">Fabricate it and export its MuJoCo model (run in this report\'s folder):</div>'
             f"<pre>{_e(text)}</pre>{done}")
 
 
-def _card(out: Path, name: str, entry: dict, legs: dict, fab: bool) -> str:
+def _card(out: Path, name: str, entry: dict, legs: dict, fab: dict | None) -> str:
     m = entry["metrics"]
     d = entry["design_fields"]
     rows = [("l_oe' travel offset", f"{d['travel_offset'] * 1e3:.0f} mm"),
@@ -168,6 +172,8 @@ def render(out: str | Path, source: str = "eval_cells.csv", fab: bool = False) -
     sel = read_selection(out / "selection.json")
     t = json.loads((out / "trends.json").read_text())
     legs = json.loads((out / "selected_legs.json").read_text())
+    fab_file = out / "standouts" / "fab.json"
+    fab = json.loads(fab_file.read_text()) if fab and fab_file.exists() else None
     flat = selected(sel)
     table = read_metrics(out / "metrics.csv")
     n = len(table)
