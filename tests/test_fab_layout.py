@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 import shapely
-from shapely.geometry import Polygon
+from shapely.geometry import Point, Polygon
 
 from fab_helpers import kept_from_dxf, known_layout, known_outputs, known_parts
 from fabrication.config import FabConfig
@@ -105,3 +105,27 @@ def test_no_two_parts_overlap_and_the_web_separates_them():
     for i in range(len(grown)):
         for j in range(i + 1, len(grown)):
             assert not grown[i].intersects(grown[j])
+
+
+def test_body_plates_and_the_jig_plate():
+    """body_plates.dxf cuts two 130.5 x 30 mm plates; jig.dxf has a dowel press hole at every panel pin."""
+    from fabrication.holes import HOLE_TABLE
+
+    files, summary = known_outputs()
+    kerf = summary["kerf_mm"]
+    plates = [Polygon(l) for l in dxf_loops(files["body_plates.dxf"].data)["CUT_OUTER"]]
+    assert len(plates) == 2
+    for p in plates:
+        x0, y0, x1, y1 = p.bounds
+        assert (x1 - x0, y1 - y0) == pytest.approx((130.5 + kerf, 30.0 + kerf), abs=1e-3)
+    holes = [Polygon(l) for l in dxf_loops(files["jig.dxf"].data)["CUT_PINS"]]
+    layout = known_layout()
+    assert len(holes) == len(layout.pins)
+    d = HOLE_TABLE["dowel_press"].diameter_m * 1e3 - kerf  # kerf compensated: the cut hole is the table's size
+    for px, py in np.array(layout.pins) * 1e3:
+        h = min(holes, key=lambda g: g.centroid.distance(Point(px, py)))
+        assert (h.centroid.x, h.centroid.y) == pytest.approx((px, py), abs=1e-3)
+        assert 2 * np.sqrt(h.area / np.pi) == pytest.approx(d, abs=0.01)
+    W, H = summary["panel_mm"]
+    outline = Polygon(dxf_loops(files["jig.dxf"].data)["CUT_PANEL"][0])
+    assert outline.bounds == pytest.approx((-kerf / 2, -kerf / 2, W + kerf / 2, H + kerf / 2), abs=0.01)

@@ -43,3 +43,41 @@ def test_bracket_follows_the_design():
     a = printed_parts(known_parts())[1].mesh
     b = printed_parts(leg_parts(vector_leg("published_design_3")))[1].mesh
     assert not np.allclose(sorted(a.extents), sorted(b.extents), atol=0.05)
+
+
+def _has_plastic_at(solid, point, half_m=0.02e-3) -> bool:
+    """Whether a 0.04 mm cube at `point` (leg frame, m) overlaps the solid."""
+    from fabrication.printed import _box
+
+    p = np.asarray(point, dtype=float)
+    return (solid ^ _box(p - half_m, p + half_m)).volume() > 0
+
+
+def test_printed_holes_are_sized_by_purpose_from_the_hole_table():
+    """The knee horn adapter's input-link holes are M2 self-tap (Ø1.8 mm, not a loose Ø2.1): probed in the
+    solid half-way through its fin, 0.85 mm from the axis is hole and 1.0 mm is plastic."""
+    from fabrication.holes import HOLE_TABLE
+    from fabrication.printed import PrintConfig, _strip_axes, knee_horn_adapter
+    from laminate.parts import layer_offsets
+
+    lp, cfg = known_parts(), PrintConfig()
+    solid = knee_horn_adapter(lp, cfg)
+    springs = lp.parts[1]
+    _, t_in, n = _strip_axes(springs, "input")
+    s0 = max(s1 for _, s1 in layer_offsets(lp.stack).values()) + cfg.fit_clearance_m
+    u_a = dict(springs.joints)["a"][0]
+    w = lp.leg.constants.spring_width_m
+    r = HOLE_TABLE["m2_self_tap"].diameter_m / 2
+    assert 1.6e-3 <= 2 * r <= 1.9e-3  # M2 self-tapping into PLA: below the 2 mm thread, above its ~1.6 mm core
+    assert 2.2e-3 <= HOLE_TABLE["m2_clearance"].diameter_m <= 2.6e-3
+    for h in springs.holes:
+        if not h.name.startswith("horn_"):
+            continue
+        c = -t_in * (u_a - h.center[0]) + n * (s0 + (cfg.wall_m + 1e-3) / 2) + np.array([0, 0, w / 2])
+        assert not _has_plastic_at(solid, c + t_in * (r - 0.05e-3)), h.name  # the hole
+        assert _has_plastic_at(solid, c + t_in * (r + 0.1e-3)), h.name  # its wall
+    parts = {p.name: p for p in printed_parts(lp)}
+    uses = {key for p in parts.values() for _, key, _ in p.holes}
+    assert uses <= set(HOLE_TABLE) and {"m2_self_tap", "m2_clearance"} <= uses
+    assert dict((w, k) for w, k, _ in parts["knee_horn_adapter"].holes)[
+        "input-link screws (through the link into the fin)"] == "m2_self_tap"
