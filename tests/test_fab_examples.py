@@ -16,10 +16,12 @@ def test_fabricate_leg_example(tmp_path):
     r = _run("fabricate_leg.py", tmp_path / "out")
     assert r.returncode == 0, r.stderr
     assert "manifest.json" in r.stdout and (tmp_path / "out" / "07_stiffener.dxf").exists()
-    assert "femur" in r.stdout
+    assert "femur" in r.stdout and "stack 'paper'" in r.stdout
+    assert "imperial stock: stack: the leg was solved for stack 'paper'" in r.stdout and "series spring k_s" in r.stdout
 
 
 def test_prbm_check_example():
     r = _run("prbm_check.py")
     assert r.returncode == 0, r.stderr
     assert "parallel_spring" in r.stdout and "safety factor" in r.stdout
+    assert "walking estimate" in r.stdout and "simulated walking" in r.stdout and "servo stall" in r.stdout
