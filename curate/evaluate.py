@@ -353,8 +353,8 @@ def evaluate_group(pairs: Sequence[tuple], policy: Policy, settings: EvalSetting
     env.steady_start_step = int(round(settings.steady_from_s / config.control_dt))
     masses = [float(mujoco.mj_getTotalmass(m)) for m in env.base_models]
     g = float(np.linalg.norm(env.base_models[0].opt.gravity))
-    opts = ort.SessionOptions()
-    opts.intra_op_num_threads = max(1, threads or (os.cpu_count() or 1))
+    opts = ort.SessionOptions()  # one thread: a row's action then does not depend on its place in the batch
+    opts.intra_op_num_threads = opts.inter_op_num_threads = 1
     session = ort.InferenceSession(policy.onnx, opts, providers=["CPUExecutionProvider"])
     n = config.num_envs
     running: list = [None] * n  # env row -> (design, cell, k) of its episode (None: idle filler)

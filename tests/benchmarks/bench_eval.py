@@ -105,9 +105,9 @@ def main():
     raw_before = raw_env_rate(pairs[:8], policy, early)
     print(f"raw env: {raw_before:.0f} policy steps/s ({args.envs} envs)", file=sys.stderr, flush=True)
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res_e = evaluate(pairs, policy, out / "early", early, resume=True)
-    early_s = time.perf_counter() - t0
+    early_s, early_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     n_cells = len(res_e.cells)
     episodes = sum(c.episodes for c in res_e.cells)
     print(f"early stopping: {args.early} designs, {n_cells} cells, {episodes} episodes in {early_s:.0f} s",
@@ -128,13 +128,14 @@ def main():
         "early": {"designs": args.early, "cells": n_cells, "episodes": episodes,
                   "mean_episodes_per_cell": episodes / max(n_cells, 1),
                   "decided_early": int(sum(c.extra.get("early", 0) > 0 for c in res_e.cells)),
-                  "wall_s": early_s, "from_journal": res_e.from_journal},
+                  "wall_s": early_s, "cpu_s": early_cpu_s, "from_journal": res_e.from_journal},
         "full": {"designs": args.full, "cells": len(res_f.cells),
                  "episodes": sum(c.episodes for c in res_f.cells), "wall_s": full_s,
                  "from_journal": res_f.from_journal},
         "agreement": agree,
         "whole_space_s": early_s / args.early * SPACE_SIZE,
         "whole_space_how": f"extrapolated from {args.early} designs (space:{args.early}) x {SPACE_SIZE}/{args.early}",
+        "whole_space_cpu_s_over_2_cores": early_cpu_s / args.early * SPACE_SIZE / 2,
         "whole_space_goal_s": 3600,
     }
     print(json.dumps(result))
