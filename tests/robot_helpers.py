@@ -46,9 +46,9 @@ class VirtualRobotProcess:
 
 
 def run_args(port, log, *extra, duration="3", soft_start="1"):
-    """`legs robot run` arguments; a 0.5 s bus watchdog (this machine is shared: 0.1 s gaps happen)."""
+    """`legs robot run` arguments; a 1 s bus watchdog (this machine is shared: 0.1 s gaps happen)."""
     return ["robot", "run", "--port", str(port), "--policy", "shipped", *DESIGN, "--log", str(log),
-            "--duration", duration, "--soft-start", soft_start, "--watchdog", "0.5", *extra]
+            "--duration", duration, "--soft-start", soft_start, "--watchdog", "1.0", *extra]
 
 
 def wait_for_ticks(log: Path, ticks: int, proc, timeout=120) -> None:

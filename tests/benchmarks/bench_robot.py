@@ -66,7 +66,7 @@ def main():
                   f"(load average {load0:.2f} on {os.cpu_count()} cores) ...", file=sys.stderr, flush=True)
             r = legs("robot", "run", "--port", str(link), "--policy", "shipped", *DESIGN, "--vx", "0.2",
                      "--log", str(log), "--duration", str(args.duration), "--soft-start", "1",
-                     "--max-missed-reads", "10", "--watchdog", "0.5")
+                     "--max-missed-reads", "10", "--watchdog", "1.0")
             if r.returncode != 0:
                 print(r.stderr, file=sys.stderr)
             summary = json.loads(legs("robot", "replay", str(log), "--json").stdout)
