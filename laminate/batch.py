@@ -19,7 +19,7 @@ from pathlib import Path
 
 from .design import RESULT_FIELDS, Design, LegRecord, Shape, format_csv
 from .errors import InputError
-from .fileio import atomic_write
+from .fileio import atomic_write, read_journal
 from .materials import DEFAULT_STACK
 from .resolve import DEFAULT_ATTEMPTS, solve_leg, worst_violation
 
@@ -50,25 +50,11 @@ def _journal_key(designs: list, seed: int, attempts: int, stack) -> str:
 
 
 def _read_journal(path: Path, key: str) -> dict:
-    """Entries of a journal written for the same rows and settings (a torn last line is dropped)."""
-    if not path.exists():
+    """Entries (by row) of a journal written for the same rows and settings; else none."""
+    lines, _ = read_journal(path)
+    if not lines or lines[0].get("key") != key:
         return {}
-    lines = path.read_bytes().splitlines(keepends=True)
-    try:
-        if not lines or json.loads(lines[0]).get("key") != key:
-            return {}
-    except json.JSONDecodeError:
-        return {}
-    entries = {}
-    for line in lines[1:]:
-        if not line.endswith(b"\n"):
-            break
-        try:
-            e = json.loads(line)
-        except json.JSONDecodeError:
-            break
-        entries[e["index"]] = e
-    return entries
+    return {e["index"]: e for e in lines[1:]}
 
 
 def _progress(stream, total: int):

@@ -56,3 +56,23 @@ def atomic_write(path: str | Path, data: bytes | str) -> Path:
             pass
         raise
     return path
+
+
+def read_journal(path: str | Path) -> tuple[list[dict], int]:
+    """The complete JSON lines of an append-only journal, and the byte length they take; a torn or
+    unreadable tail (a kill mid-write) ends the list. A missing file is an empty journal."""
+    import json
+
+    path = Path(path)
+    if not path.exists():
+        return [], 0
+    entries, good = [], 0
+    for line in path.read_bytes().splitlines(keepends=True):
+        if not line.endswith(b"\n"):
+            break
+        try:
+            entries.append(json.loads(line))
+        except json.JSONDecodeError:
+            break
+        good += len(line)
+    return entries, good

@@ -24,7 +24,7 @@ import numpy as np
 
 from .design import DESIGN_FIELDS, Design, LegRecord, Shape, format_csv
 from .errors import InputError
-from .fileio import atomic_write, ensure_writable_dir
+from .fileio import atomic_write, ensure_writable_dir, read_journal
 from .optimise import OptimiserSettings, solve
 
 JOURNAL = "journal.jsonl"
@@ -106,21 +106,12 @@ class Journal:
     def __init__(self, path: Path):
         self.path = path
         self.entries: dict[tuple, dict] = {}
-        if path.exists():
-            raw = path.read_bytes()
-            good = 0
-            for line in raw.splitlines(keepends=True):
-                if not line.endswith(b"\n"):
-                    break
-                try:
-                    e = json.loads(line)
-                except json.JSONDecodeError:
-                    break
-                self.entries[(tuple(e["index"]), e["attempt"])] = e
-                good += len(line)
-            if good != len(raw):  # drop the torn tail so new lines start clean
-                with open(path, "r+b") as fh:
-                    fh.truncate(good)
+        lines, good = read_journal(path)
+        for e in lines:
+            self.entries[(tuple(e["index"]), e["attempt"])] = e
+        if path.exists() and good != path.stat().st_size:  # drop the torn tail so new lines start clean
+            with open(path, "r+b") as fh:
+                fh.truncate(good)
         self._fh = open(path, "ab")
 
     def get(self, index: tuple, attempt: int) -> dict | None:

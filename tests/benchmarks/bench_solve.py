@@ -7,7 +7,9 @@ Two measurements:
   nearest shipped designs, then further seeds) on feasible off-grid designs, built here by moving
   a shipped design by up to 1 % per parameter and keeping it only where that design's stored shape
   is still a valid leg for it (so a valid leg is known to exist). offgrid_recall is the share
-  solved valid, next to median_solve_s (wall time of the whole default resolve per design).
+  solved valid, next to median_solve_s (wall time of the whole default resolve per design);
+  offgrid_recall_from_scratch is one seed-0 solve without warm start on the same designs;
+  median_solve_cpu_s is the process CPU time, which other work on a busy machine does not inflate.
 
 Run: python tests/benchmarks/bench_solve.py [--designs N] [--offgrid N] [--seed S]
 Prints one JSON object on its last line.
@@ -83,19 +85,24 @@ def main():
     cold_median, cold_p90 = _summary(times)
 
     off = offgrid_designs(args.offgrid, args.seed)
-    off_times, off_valid, solves = [], 0, []
+    off_times, off_cpu, off_valid, solves, cold_off_valid = [], [], 0, [], 0
     for i, d in enumerate(off):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         res = solve_leg(d)
         off_times.append(time.perf_counter() - t)
+        off_cpu.append(time.process_time() - c)
         off_valid += res.valid
         solves.append(res.solves)
+        cold = solve(d, seed=0)  # what the commands did before: one solve from scratch
+        cold_off_valid += cold.valid
         print(f"offgrid {i + 1:3d}/{len(off)} {[round(float(v), 4) for v in d.as_array()]} valid={res.valid} "
-              f"{off_times[-1]:.3f} s ({res.solves} solve(s))", flush=True)
+              f"{off_times[-1]:.3f} s ({res.solves} solve(s)); from scratch valid={cold.valid}", flush=True)
     median, p90 = _summary(off_times)
     print(json.dumps({"offgrid_recall": round(off_valid / len(off), 4), "median_solve_s": median,
-                      "p90_solve_s": p90, "offgrid_designs": len(off), "offgrid_valid": off_valid,
+                      "p90_solve_s": p90, "median_solve_cpu_s": _summary(off_cpu)[0],
+                      "offgrid_designs": len(off), "offgrid_valid": off_valid,
                       "mean_solves": round(float(np.mean(solves)), 3),
+                      "offgrid_recall_from_scratch": round(cold_off_valid / len(off), 4),
                       "cold_median_solve_s": cold_median, "cold_p90_solve_s": cold_p90,
                       "cold_valid": valid, "cold_designs": len(designs)}))
 
