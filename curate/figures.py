@@ -68,6 +68,8 @@ def render_all(jobs: list[tuple], workers: int | None = None) -> list[str]:
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
+    _figure(1, 1)  # import matplotlib once here: the forked workers inherit it
+
     big_first = sorted(jobs, key=lambda j: -JOB_WEIGHT.get(j[0], 1))
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
         return [p for paths in pool.map(render, big_first) for p in paths]
