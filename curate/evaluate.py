@@ -515,8 +515,10 @@ class _Progress:
         done = self.designs_done
         new = max(done - self.base_designs, 0)
         eta = f"{(self.total - done) * el / new:6.0f} s" if new and done < self.total else ("0 s" if final else "?")
-        self.stream.write(f"eval: designs {done}/{self.total} | cells decided {self.cells} | "
-                          f"{self.episodes / el:6.1f} episodes/s | ETA {eta}\n")
+        line = (f"eval: designs {done}/{self.total} | cells decided {self.cells} | "
+                f"{self.episodes / el:6.1f} episodes/s | ETA {eta}")
+        tty = getattr(self.stream, "isatty", lambda: False)()
+        self.stream.write(("\r" + line + ("\n" if final else "")) if tty else line + "\n")
         self.stream.flush()
 
 
