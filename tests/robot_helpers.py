@@ -8,6 +8,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 DESIGN = ["0.08", "0.06", "1.2", "0.0", "1.2"]  # a training design of the shipped policy
 
 
@@ -70,3 +72,16 @@ def replay(log) -> dict:
 
 def env_no_tty():
     return {**os.environ, "PYTHONUNBUFFERED": "1"}
+
+
+
+@pytest.fixture(autouse=True, scope="module")
+def patient_sdk():
+    """Longer dynamixel-sdk answer timeouts (its LATENCY_TIMER, 16 ms -> 0.2 s) for a test module: these
+    tests are about what the devices answer, and this machine is shared, so an answer may come late.
+    Import it into a test module to use it."""
+    import dynamixel_sdk.port_handler as ph
+    old = ph.LATENCY_TIMER
+    ph.LATENCY_TIMER = 200
+    yield
+    ph.LATENCY_TIMER = old

@@ -14,6 +14,8 @@ from robot.loop import load_contract
 from robot.virtual import MOUNT_OFFSET_TICKS, VirtualRobot, leg_for_design, serve, virtual_model
 from simulate.observation import ContractObservation, gravity_direction
 
+from robot_helpers import patient_sdk  # noqa: F401 (autouse fixture)
+
 DESIGN = [0.08, 0.06, 1.2, 0.0, 1.2]
 
 

@@ -124,3 +124,14 @@ def test_bad_input_is_one_line(tmp_path):
     assert r.returncode == 2 and "expected 5 values" in r.stderr
     r = legs("robot", "replay", str(tmp_path / "missing.jsonl"))
     assert r.returncode == 2 and "cannot read" in r.stderr
+
+
+def test_low_battery_and_overheating_stop(tmp_path):
+    r, log = _run_fault(tmp_path / "battery" if (tmp_path / "battery").mkdir() is None else tmp_path,
+                        ("--battery-v", "9.5"))
+    assert r.returncode == 1 and replay(log)["stop_reason"] == "low battery: 9.5 V < 9.9 V"
+    hot = tmp_path / "hot"
+    hot.mkdir()
+    r, log = _run_fault(hot, ("--temperature-c", "75"))
+    # the servo's own limit (70 degC) sets its overheating bit and its Shutdown turns torque off
+    assert r.returncode == 1 and replay(log)["stop_reason"].startswith("hardware error status: fl_hip: overheating")

@@ -12,7 +12,7 @@ from dynamixel_sdk import (COMM_SUCCESS, GroupBulkRead, GroupSyncRead, GroupSync
 
 from robot import protocol as P
 from robot.control_table import BOARD, BOARD_ID, BOARD_MODEL_NUMBER, XC330
-from robot_helpers import VirtualRobotProcess, legs, run_args, wait_for_ticks
+from robot_helpers import VirtualRobotProcess, patient_sdk, run_args, wait_for_ticks  # noqa: F401 (fixture)
 
 SDK = PacketHandler(2.0)
 
