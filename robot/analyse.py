@@ -446,9 +446,15 @@ def trials_csv(results: Sequence[TrialResult]) -> str:
                 [list(r.design) + [getattr(r, c) for c in TRIAL_COLUMNS] for r in results])
 
 
+PER_COMMAND_FILE = "real_per_command.csv"  # what `legs curate --real DIR` reads (its REAL_COLUMNS first)
+
+
 def commands_csv(commands: Sequence[CommandResult]) -> str:
-    cols = ("vx_cmd", "wz_cmd", "trials", "abs_vx", "abs_wz", "reward", "cot")
-    return _csv(DESIGN_COLUMNS + cols, [list(c.design) + [getattr(c, k) for k in cols] for c in commands])
+    """Per command: the design, vx_cmd_mps, wz_cmd_radps, velocity_reward, cot, then trials and mean |v̄|."""
+    header = DESIGN_COLUMNS + ("vx_cmd_mps", "wz_cmd_radps", "velocity_reward", "cot", "trials", "abs_vx_mps",
+                               "abs_wz_radps")
+    return _csv(header, [list(c.design) + [c.vx_cmd, c.wz_cmd, c.reward, c.cot, c.trials, c.abs_vx, c.abs_wz]
+                         for c in commands])
 
 
 def table5_csv(rows: Sequence[Table5Row]) -> str:
@@ -541,11 +547,11 @@ REPORT_FILE = "real_world.json"
 
 
 def write_outputs(result: Analysis, out: Path, sources: dict) -> dict:
-    """trials.csv, commands.csv, table5.csv/.md, fig9.csv/.png and real_world.json (for the curation report)."""
+    """trials.csv, real_per_command.csv, table5.csv/.md, fig9.csv/.png and real_world.json."""
     out = Path(out)
     files = {
         "trials_csv": atomic_write(out / "trials.csv", trials_csv(result.trials)),
-        "commands_csv": atomic_write(out / "commands.csv", commands_csv(result.commands)),
+        "per_command_csv": atomic_write(out / PER_COMMAND_FILE, commands_csv(result.commands)),
         "table5_csv": atomic_write(out / "table5.csv", table5_csv(result.table5)),
         "table5_md": atomic_write(out / "table5.md", table5_markdown(result.table5)),
         "fig9_csv": atomic_write(out / "fig9.csv", fig9_csv(result.fig9, result.labels)),

@@ -132,44 +132,37 @@ def write_motive_csv(path: str | Path, time_s, position_world_m, quat_wxyz, *, r
     return path
 
 
-def take_from_ground_truth(logs, path: str | Path, rate_hz: float = 120.0, clock_error_s: float = 0.0,
-                           rigid_body: str = "robot"):
-    """A Motive take of the virtual robot's body from its trial logs' ground truth (the simulated pose).
+def take_from_ground_truth(log, path: str | Path, rate_hz: float = 120.0, clock_error_s: float = 0.0,
+                           rigid_body: str = "robot", lead_s: float = 0.5):
+    """A Motive take of one trial of the virtual robot, from its log's ground truth (the simulated pose).
 
-    Frames are at `rate_hz` over the simulated time the logs span; frames inside a logged stretch get
-    the pose interpolated between ticks, frames between trials are written occluded (as when the
-    robot is carried back). The capture start is placed on the laptop's wall clock through the logs'
-    start times (the virtual robot runs in real time), then moved by `clock_error_s` to play a
-    capture PC whose clock disagrees. Returns (path, take start in simulated time).
+    Frames are at `rate_hz` in simulated time, from `lead_s` before the first logged tick to the last
+    (the frames before the first tick are left occluded, as when the robot is still being placed);
+    poses are interpolated between ticks. The capture start is placed on the laptop's wall clock
+    through the log's start time (the virtual robot runs in real time), then moved by
+    `clock_error_s` to play a capture PC whose clock disagrees. Returns (path, take start in simulated time).
     """
     from datetime import timezone
 
     from robot.log import read_log
 
-    stretches, wall_minus_sim = [], []
-    for log in logs:
-        header, ticks, _ = read_log(log)
-        gt = [(t["t_s"], t["ground_truth"]) for t in ticks if t.get("ground_truth")]
-        sim_t = np.array([g["time_s"] for _, g in gt])
-        stretches.append((sim_t, np.array([g["position_m"] for _, g in gt]), np.array([g["quat_wxyz"] for _, g in gt])))
-        wall_minus_sim.extend(header["start_wall_s"] + np.array([t for t, _ in gt]) - sim_t)
-    t0 = min(s[0][0] for s in stretches)
-    t1 = max(s[0][-1] for s in stretches)
-    frames = t0 + np.arange(int((t1 - t0) * rate_hz) + 1) / rate_hz
-    pos = np.zeros((frames.size, 3))
-    quat = np.tile([1.0, 0.0, 0.0, 0.0], (frames.size, 1))
-    seen = np.zeros(frames.size, bool)
-    for sim_t, p, q in stretches:
-        inside = (frames >= sim_t[0]) & (frames <= sim_t[-1])
-        j = np.clip(np.searchsorted(sim_t, frames[inside]), 1, sim_t.size - 1)
-        w = ((frames[inside] - sim_t[j - 1]) / (sim_t[j] - sim_t[j - 1]))[:, None]
-        pos[inside] = p[j - 1] * (1 - w) + p[j] * w
-        q0, q1 = q[j - 1], q[j] * np.sign(np.sum(q[j - 1] * q[j], axis=1, keepdims=True))
-        qi = q0 * (1 - w) + q1 * w
-        quat[inside] = qi / np.linalg.norm(qi, axis=1, keepdims=True)
-        seen |= inside
+    header, ticks, _ = read_log(log)
+    gt = [(t["t_s"], t["ground_truth"]) for t in ticks if t.get("ground_truth")]
+    sim_t = np.array([g["time_s"] for _, g in gt])
+    p = np.array([g["position_m"] for _, g in gt])
+    q = np.array([g["quat_wxyz"] for _, g in gt])
+    wall_minus_sim = header["start_wall_s"] + np.array([t for t, _ in gt]) - sim_t
+    t0 = sim_t[0] - lead_s
+    frames = t0 + np.arange(int((sim_t[-1] - t0) * rate_hz) + 1) / rate_hz
+    inside = frames >= sim_t[0]
+    j = np.clip(np.searchsorted(sim_t, frames), 1, sim_t.size - 1)
+    w = np.clip((frames - sim_t[j - 1]) / (sim_t[j] - sim_t[j - 1]), 0.0, 1.0)[:, None]
+    pos = p[j - 1] * (1 - w) + p[j] * w
+    q1 = q[j] * np.sign(np.sum(q[j - 1] * q[j], axis=1, keepdims=True))
+    quat = q[j - 1] * (1 - w) + q1 * w
+    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
     start_wall = float(np.median(wall_minus_sim)) + t0 + clock_error_s
     start = datetime.fromtimestamp(start_wall, tz=timezone.utc).replace(tzinfo=None)
     out = write_motive_csv(path, frames - t0, pos, quat, rigid_body=rigid_body, frame_rate_hz=rate_hz,
-                           occluded=~seen, capture_start=start)
+                           occluded=~inside, capture_start=start)
     return out, t0
