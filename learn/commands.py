@@ -61,9 +61,10 @@ def resolve_config(preset: str, overrides, out: str | Path, resume: bool):
             raise InputError(f"--resume: {path} does not exist; start without --resume")
         saved = TrainConfig.from_dict(load_checkpoint(path)["config"], "checkpoint config")
         return apply_overrides(saved, overrides)
+    from simulate.designs import is_named_set
+
     config = apply_overrides(load_preset(preset), overrides)
-    named = config.designs == "space" or config.designs.startswith("space:")
-    if config.designs and not named:  # a path, made absolute: a resumed run may start elsewhere
+    if config.designs and not is_named_set(config.designs):  # a path, made absolute: a resumed run may start elsewhere
         import dataclasses
         path = Path(config.designs).expanduser().resolve()
         if not path.is_file():

@@ -157,7 +157,7 @@ class DesignSet:
             return cls.example()
         if text == "space":
             return cls.space()
-        if text.startswith("space:"):
+        if is_named_set(text):
             count = text[len("space:"):]
             if not count.isdigit():
                 raise InputError(f"designs: expected space:N with N a whole number, got {spec!r}")
@@ -165,6 +165,12 @@ class DesignSet:
         if not Path(text).expanduser().is_file():
             raise InputError(f"designs: expected a designs CSV file, 'space' or 'space:N', got {spec!r}")
         return cls.from_csv(Path(text).expanduser())
+
+
+def is_named_set(spec: str) -> bool:
+    """Whether `spec` names a set of the shipped space ("space" or "space:N") rather than a file."""
+    text = str(spec).strip()
+    return text == "space" or text.startswith("space:")
 
 
 def spread_indices(vectors: np.ndarray, count: int) -> list[int]:
