@@ -88,7 +88,8 @@ def _command(name, tmp_path):
     return {
         "solve": (["solve"], ["--out", str(tmp_path / "solve"), "--json"]),
         "prbm": (["prbm"], ["--json"]),
-        "fab": (["fab"], ["--out", str(tmp_path / "fab"), "--no-preview", "--json"]),
+        # --accept-flags: the known leg's series spring is flagged by the flexure check (SF 1.47 < 1.5)
+        "fab": (["fab"], ["--out", str(tmp_path / "fab"), "--no-preview", "--json", "--accept-flags"]),
         "sim export": (["sim", "export"], ["--out", str(tmp_path / "robot.xml"), "--terrain", "plane"]),
     }[name]
 
