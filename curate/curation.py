@@ -37,6 +37,7 @@ from .trends import read_trends, trends, write_trends
 
 REAL_COLUMNS = DESIGN_FIELDS + ("vx_cmd_mps", "wz_cmd_radps", "velocity_reward", "cot")
 REAL_FILE = "real_per_command.csv"
+REAL_TABLE5 = "table5.csv"  # `legs robot analyse`'s Table 5, shown in the report when the --real folder has it
 FIG6_DESIGNS = 10
 PROTOCOL_VX_CELLS = 4  # the robot protocol's grid: v_x in -0.8..0.8, w_z in -0.4..0.4
 PROTOCOL_WZ_CELLS = 2
@@ -162,6 +163,16 @@ def read_real(path: str | Path) -> list[dict]:
         except ValueError:
             raise InputError(f"--real: {p}: line {line}: every value of {','.join(REAL_COLUMNS)} must be a number") from None
     return rows
+
+
+def _copy_table5(path: Path, out: Path) -> int:
+    """Copy the real robot's Table 5 (a CSV) into the curation folder for the report; returns its rows."""
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise InputError(f"--real: cannot read {path} ({e.strerror or e})") from None
+    atomic_write(out / "real_table5.csv", text)
+    return max(len([line for line in text.splitlines() if line.strip()]) - 1, 0)
 
 
 def _per_vx_sim(cells) -> dict:
@@ -387,6 +398,9 @@ def curate(cells_path: str | Path, out_dir: str | Path, options: CurateOptions =
         ("legs", lambda: step_legs(tmp, progress)),
         ("figures", lambda: step_figures(tmp, cells, real, progress)),
     ]
+    table5 = Path(options.real) / REAL_TABLE5 if options.real and Path(options.real).is_dir() else None
+    if table5 is not None and table5.is_file():
+        steps.append(("real", lambda: {"table5_rows": _copy_table5(table5, tmp)}))
     if options.fab:
         steps.append(("fab", lambda: step_fab(tmp, progress)))
     steps.append(("report", lambda: step_report(tmp, str(cells_path), options.fab)))

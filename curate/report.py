@@ -128,10 +128,12 @@ def _card(out: Path, name: str, entry: dict, legs: dict, fab: dict | None) -> st
     info = legs.get(name, {})
     source = f'<div class="small">Shape: {_e(info.get("source", "?"))}</div>' if info else ""
     title = ROLE_TITLES.get(name, name.replace("_", " "))
+    same = [n for n, i in legs.items() if n != name and i["design"] == entry["design"]]
+    also = f'<div class="small">The same design is also selected as: {_e(", ".join(same))}</div>' if same else ""
     cmds = _commands(name, info["row"], fab) if info else ""
     return (f'<div class="card" id="card-{_e(name)}" style="--c:{colour(name)}"><h3>{_e(title)}</h3>'
             f'<div class="why">{_e(entry["why"])}</div><div class="body">{img}<table class="kv">{kv}</table></div>'
-            f"{source}{cmds}</div>")
+            f"{also}{source}{cmds}</div>")
 
 
 def _metrics_table(out: Path, flat: dict) -> str:
@@ -166,6 +168,18 @@ def _correlations(t: dict) -> str:
     return f'<table class="data"><thead><tr>{head}</tr></thead><tbody>{"".join(rows)}</tbody></table>'
 
 
+def _csv_table(path: Path) -> str:
+    """A CSV file as a sortable HTML table (the real robot's Table 5)."""
+    import csv
+
+    rows = list(csv.reader(path.read_text().splitlines()))
+    if not rows:
+        return ""
+    head = "".join(f"<th>{_e(h)}</th>" for h in rows[0])
+    body = "".join("<tr>" + "".join(f'<td data-v="{_e(v)}">{_e(v)}</td>' for v in r) + "</tr>" for r in rows[1:])
+    return f'<table class="data"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
+
+
 def render(out: str | Path, source: str = "eval_cells.csv", fab: bool = False) -> str:
     """The report's HTML text from the files in `out`."""
     out = Path(out)
@@ -185,6 +199,9 @@ def render(out: str | Path, source: str = "eval_cells.csv", fab: bool = False) -
                  + "".join(_card(out, k, flat[k], legs, fab) for k in user) + "</div></section>") if user else ""
     trends = "".join(f'<div class="trend"><b>{_e(s["topic"])}</b>{_e(s["text"])}</div>' for s in t["sentences"])
     has_real = ",real," in (out / "per_vx.csv").read_text() if (out / "per_vx.csv").exists() else False
+    t5 = out / "real_table5.csv"
+    table5 = (f'<p class="small">Real robot, Table 5 (best |v̄_x|, best |w̄_z| and lowest COT with their commands, '
+              f'from the --real folder):</p>{_csv_table(t5)}') if t5.exists() else ""
     legend = " ".join(f'<span class="pill" style="background:{c}">{_e(ROLE_TITLES[k])}</span>'
                       for k, c in ROLE_COLOURS.items())
     fig9_caption = ("Velocity reward and COT averaged over each commanded v_x for the standouts, simulation "
@@ -217,7 +234,8 @@ typical of that top set.</p><p>{legend}</p></header>
 <section id="fig6"><h2>Feasible command spaces</h2>
 {_figure(out, "fig6_command_space", "Standouts and designs spread over the space: velocity reward and COT of each kept cell (0.2 m/s × 0.2 rad/s).", "fig6img")}
 </section>
-<section id="fig9"><h2>Per commanded speed</h2>{_figure(out, "fig9_per_vx", fig9_caption, "fig9img")}</section>
+<section id="fig9"><h2>Per commanded speed</h2>{_figure(out, "fig9_per_vx", fig9_caption, "fig9img")}
+{table5}</section>
 <section id="fig5"><h2>The design space</h2>{_figure(out, "fig5_space", "Every evaluated design projected on pairs of design parameters (where designs share a point, the best one is drawn on top), coloured by m_vx.", "fig5img")}</section>
 <section id="table"><h2>All designs</h2><p class="small">Click a column to sort. Highlighted rows are selected designs.
 The same numbers are in metrics.csv.</p>{_metrics_table(out, flat)}</section>

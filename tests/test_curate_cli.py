@@ -148,10 +148,13 @@ def test_real_robot_results_join_fig9(small_eval, tmp_path):
         for trial in range(3):
             lines.append(",".join(map(str, d)) + f",{vx},0.0,{1.5 - abs(vx) + 0.01 * trial},{0.6 + abs(vx)},{trial}")
     (real / "real_per_command.csv").write_text("\n".join(lines) + "\n")
+    (real / "table5.csv").write_text("label,vx_max_mps,cot_min\nd_vx,0.7,0.31\n")
     s = curation.curate(path, tmp_path / "both", curation.CurateOptions(real=str(real)), progress=None)
     assert s["figures"]["real"] and not first["figures"]["real"]
     per_vx = list(csv.DictReader(open(tmp_path / "both" / "per_vx.csv")))
     mine = [r for r in per_vx if r["source"] == "real" and r["name"] == "vx"]
     assert [float(r["vx_cmd_mps"]) for r in mine] == [-0.4, -0.2, 0.0, 0.2, 0.4]
     assert float(mine[0]["velocity_reward"]) == pytest.approx(1.1 + 0.01) and mine[0]["cells_or_trials"] == "3"
-    assert "dashed: the real robot" in (tmp_path / "both" / "report.html").read_text()
+    html = (tmp_path / "both" / "report.html").read_text()
+    assert "dashed: the real robot" in html and "Table 5" in html and '<td data-v="0.31">' in html
+    assert s["real"] == {"table5_rows": 1}
