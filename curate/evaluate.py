@@ -598,7 +598,7 @@ def _run_spread(pairs, policy, settings, done, journal, workers, ray_address, pr
         workers = max(workers, int(ray.cluster_resources().get("CPU", 1)))
     groups_n = min(len(pairs), workers * 4)
     threads = 1 if ray_address is not None else max(1, cpu // workers)
-    envs = max(8, settings.num_envs // (workers if ray_address is None else 1))
+    envs = max(8, settings.num_envs // workers)  # the batch is shared out, not multiplied
     tasks = []
     for g in range(groups_n):
         gp = pairs[g::groups_n]
