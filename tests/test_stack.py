@@ -95,3 +95,22 @@ def test_stack_files_round_trip_and_bad_ones_are_one_line_errors(tmp_path):
         load_stack("nonesuch")
     with pytest.raises(InputError, match="missing field stiffener"):
         LayerStack.from_json({"core": bad["core"]})
+
+
+def test_hinge_gaps_and_the_mujoco_model_follow_the_stack():
+    from laminate.parts import leg_parts
+    from simulate.model import _box_leg_parts, leg_mass_parts
+
+    inch_leg = evaluate(KNOWN_DESIGN, KNOWN_SHAPE, IMPERIAL)
+    gaps = {stack: {(h.joint, layer): g for h in leg_parts(leg).part("fourbar").hinges for layer, g in h.gaps_m}
+            for stack, leg in (("paper", known_leg()), ("imperial", inch_leg))}
+    # the stiffener's gap grows with its face's distance from the polyester (2·s·tan(φ/2))
+    assert gaps["imperial"][("a", "stiffener")] != pytest.approx(gaps["paper"][("a", "stiffener")], rel=1e-3)
+    parts, source = leg_mass_parts(inch_leg)
+    assert source == "laminate.mass"
+    from laminate.mass import leg_mass_properties
+
+    assert sum(p.mass_kg for p in parts.values()) == pytest.approx(
+        sum(p.mass_kg for p in leg_mass_properties(inch_leg).values()))
+    box_paper, box_inch = _box_leg_parts(known_leg()), _box_leg_parts(inch_leg)
+    assert box_inch["femur"].mass_kg / box_paper["femur"].mass_kg == pytest.approx(0.063 * INCH_M / 1.7e-3)
