@@ -10,12 +10,12 @@ Writes OUT_DIR/calibration.json, run.jsonl and replay.png; prints the replay's s
 """
 
 import json
-import signal
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from robot.virtual import VirtualRobotProcess
 
 DESIGN = ["0.08", "0.06", "1.2", "0.0", "1.2"]  # a training design of the shipped policy
 
@@ -30,21 +30,13 @@ def legs(*args):
 def main():
     out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(tempfile.mkdtemp(prefix="robot-virtual-"))
     out.mkdir(parents=True, exist_ok=True)
-    port = out / "tty-virtual"
-    virtual = subprocess.Popen([sys.executable, "-m", "laminate.cli", "robot", "virtual", *DESIGN, "--link", port])
-    try:
-        while not port.exists():
-            if virtual.poll() is not None:
-                sys.exit("the virtual robot did not start")
-            time.sleep(0.1)
+    with VirtualRobotProcess(DESIGN, out / "tty-virtual") as virtual:  # `legs robot virtual ... --link PORT`
+        port = virtual.link
         print(legs("robot", "scan", "--port", port).stdout)
         legs("robot", "calibrate", "--port", port, *DESIGN, "--out", out / "calibration.json")
         legs("robot", "run", "--port", port, "--policy", "shipped", *DESIGN, "--vx", "0.2", "--duration", "3",
              "--soft-start", "1", "--calibration", out / "calibration.json", "--log", out / "run.jsonl",
              "--max-missed-reads", "10", "--watchdog", "1.0")
-    finally:
-        virtual.send_signal(signal.SIGINT)
-        virtual.wait(timeout=30)
     summary = json.loads(legs("robot", "replay", out / "run.jsonl", "--json", "--plot", out / "replay.png").stdout)
     print(json.dumps(summary, indent=1))
     dx = summary.get("displacement_m", [0])[0]

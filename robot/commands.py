@@ -244,6 +244,10 @@ def cmd_virtual(args) -> int:
                              imu_fault=args.imu_fault)
     if args.duration is not None and not args.duration > 0:
         raise InputError(f"--duration: must be > 0 s, got {args.duration}")
+    from pathlib import Path
+    link = Path(args.link)
+    if not link.parent.is_dir() or (link.exists() and not link.is_symlink()):
+        raise InputError(f"--link: {link} must be a new name (or an old link) in an existing folder")
     contract = None
     if args.policy is not None:
         from .loop import load_contract, policy_folder

@@ -2,7 +2,6 @@
 
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -18,33 +17,10 @@ def legs(*args, timeout=120, **kw):
                           timeout=timeout, **kw)
 
 
-class VirtualRobotProcess:
-    """`legs robot virtual` in the background; `.link` is its port. Stopped with SIGTERM."""
-
-    def __init__(self, tmp_path: Path, *extra: str, name: str = "tty"):
-        self.link = tmp_path / name
-        self.stats = tmp_path / f"{name}-stats.json"
-        self.proc = subprocess.Popen([sys.executable, "-m", "laminate.cli", "robot", "virtual", *DESIGN,
-                                      "--link", str(self.link), "--stats", str(self.stats), *extra],
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        t = time.monotonic()
-        while not self.link.exists():
-            if self.proc.poll() is not None:
-                raise RuntimeError(f"virtual robot exited: {self.proc.stderr.read()}")
-            if time.monotonic() - t > 120:
-                self.stop()
-                raise RuntimeError("virtual robot did not link its port in 120 s")
-            time.sleep(0.1)
-
-    def stop(self) -> dict:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-            try:
-                self.proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        return json.loads(self.stats.read_text()) if self.stats.exists() else {}
+def VirtualRobotProcess(tmp_path: Path, *extra: str, name: str = "tty"):
+    """The virtual robot of DESIGN on a pseudo-terminal at tmp_path/name (robot.virtual.VirtualRobotProcess)."""
+    from robot.virtual import VirtualRobotProcess as Process
+    return Process(DESIGN, tmp_path / name, *extra)
 
 
 def run_args(port, log, *extra, duration="3", soft_start="1"):

@@ -48,7 +48,8 @@ def _run_fault(tmp_path, virtual_args=(), run_extra=(), duration="3"):
     robot = VirtualRobotProcess(tmp_path, *virtual_args)
     try:
         log = tmp_path / "run.jsonl"
-        r = legs(*run_args(robot.link, log, "--vx", "0.2", *run_extra, duration=duration))
+        r = legs(*run_args(robot.link, log, "--vx", "0.2", "--max-missed-reads", "10", *run_extra,
+                           duration=duration))  # a busy machine's late answers are not the fault tested
     finally:
         robot.stop()
     return r, log
@@ -56,8 +57,8 @@ def _run_fault(tmp_path, virtual_args=(), run_extra=(), duration="3"):
 
 def test_tilt_beyond_the_limit_stops(tmp_path):
     r, log = _run_fault(tmp_path, ("--start-roll-deg", "80"))
-    assert r.returncode == 1 and "tilt" in r.stderr
     s = replay(log)
+    assert r.returncode == 1 and "tilt" in r.stderr, s
     assert s["stop_kind"] == "fault" and s["stop_reason"].startswith("tilt") and s["policy_ticks"] == 0
 
 

@@ -13,7 +13,6 @@ inference <= 1 ms. Last line: one JSON object.
 import argparse
 import json
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -21,6 +20,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from robot.virtual import VirtualRobotProcess
 
 DESIGN = ["0.08", "0.06", "1.2", "0.0", "1.2"]
 
@@ -53,14 +54,7 @@ def main():
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         link, log = Path(tmp) / "tty", Path(tmp) / "run.jsonl"
-        virtual = subprocess.Popen([sys.executable, "-m", "laminate.cli", "robot", "virtual", *DESIGN, "--link",
-                                    str(link)], stderr=subprocess.DEVNULL)
-        try:
-            t = time.monotonic()
-            while not link.exists():
-                if virtual.poll() is not None or time.monotonic() - t > 120:
-                    sys.exit("bench_robot: the virtual robot did not start")
-                time.sleep(0.1)
+        with VirtualRobotProcess(DESIGN, link):
             load0 = os.getloadavg()[0]
             print(f"running {args.duration:g} s of policy at 100 Hz on the virtual robot "
                   f"(load average {load0:.2f} on {os.cpu_count()} cores) ...", file=sys.stderr, flush=True)
@@ -70,9 +64,6 @@ def main():
             if r.returncode != 0:
                 print(r.stderr, file=sys.stderr)
             summary = json.loads(legs("robot", "replay", str(log), "--json").stdout)
-        finally:
-            virtual.send_signal(signal.SIGTERM)
-            virtual.wait(timeout=30)
     alone = inference_alone(args.inferences)
     result = {
         "period_error_p50_ms": summary["period_error_p50_ms"], "period_error_p99_ms": summary["period_error_p99_ms"],
