@@ -11,8 +11,10 @@ Run: python tests/benchmarks/bench_eval.py [--early 40] [--full 20] [--envs 128]
    cell decisions (over every cell either mode evaluated; a cell only one mode reached counts as
    infeasible in the other) and each design's metrics m_vx, m_wz, m_COT (curate.metrics) within 5 %.
 
-Both evaluations journal into --out, so a rerun with the same --out continues where a killed one
-stopped (the timing then covers only the part run). The last line is one JSON object.
+Both evaluations journal into --out (--full-out), so a rerun with the same folders continues where a
+killed one stopped; each finished evaluation leaves bench_timing.json (wall and CPU seconds, loop
+rates, the raw env rate measured just before it) in its folder, and a rerun reports those rather than
+the seconds of a replay from the journal. The last line is one JSON object.
 """
 
 import argparse
@@ -49,6 +51,24 @@ def raw_env_rate(pairs, policy, settings, steps: int = 200) -> float:
     rate = steps * settings.num_envs / (time.perf_counter() - t0)
     env.close()
     return rate
+
+
+def timed_evaluate(pairs, policy, out: Path, settings, raw_rate: float) -> tuple:
+    """evaluate() with its timing, or the timing recorded when this folder's evaluation was computed."""
+    record = out / "bench_timing.json"
+    known = json.loads(record.read_text()) if record.exists() else None
+    t0, c0 = time.perf_counter(), time.process_time()
+    res = evaluate(pairs, policy, out, settings, resume=True)
+    st = res.stats
+    timing = {"wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
+              "loop_policy_steps": st.policy_steps, "loop_s": st.wall_s, "policy_s": st.policy_s,
+              "raw_env_policy_steps_per_s": raw_rate, "from_journal": res.from_journal}
+    if known is not None and res.from_journal == len(res.cells):
+        timing = {**known, "replayed_from_journal": True}
+    elif res.from_journal == 0:
+        out.mkdir(parents=True, exist_ok=True)
+        record.write_text(json.dumps(timing))
+    return res, timing
 
 
 def agreement(early_cells, full_cells) -> dict:
@@ -92,6 +112,7 @@ def main():
     ap.add_argument("--envs", type=int, default=128)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="/tmp/bench_eval")
+    ap.add_argument("--full-out", default=None, help="folder of the full-mode evaluation (default OUT/full)")
     args = ap.parse_args()
     if not 1 <= args.full <= args.early:
         ap.error("--full must be in 1..--early")
@@ -105,33 +126,31 @@ def main():
     raw_before = raw_env_rate(pairs[:8], policy, early)
     print(f"raw env: {raw_before:.0f} policy steps/s ({args.envs} envs)", file=sys.stderr, flush=True)
 
-    t0, c0 = time.perf_counter(), time.process_time()
-    res_e = evaluate(pairs, policy, out / "early", early, resume=True)
-    early_s, early_cpu_s = time.perf_counter() - t0, time.process_time() - c0
+    res_e, t_early = timed_evaluate(pairs, policy, out / "early", early, raw_before)
+    early_s, early_cpu_s = t_early["wall_s"], t_early["cpu_s"]
     n_cells = len(res_e.cells)
     episodes = sum(c.episodes for c in res_e.cells)
     print(f"early stopping: {args.early} designs, {n_cells} cells, {episodes} episodes in {early_s:.0f} s",
           file=sys.stderr, flush=True)
 
-    t0 = time.perf_counter()
-    res_f = evaluate(pairs[:args.full], policy, out / "full", full, resume=True)
-    full_s = time.perf_counter() - t0
+    full_out = Path(args.full_out) if args.full_out else out / "full"
+    res_f, t_full = timed_evaluate(pairs[:args.full], policy, full_out, full, raw_before)
+    full_s = t_full["wall_s"]
     raw_after = raw_env_rate(pairs[:8], policy, early)
     agree = agreement(res_e.cells, res_f.cells)
-    st = res_e.stats
     result = {
         "machine": "2-core CPU shared with other engineers' test runs (timings vary with their load)",
         "num_envs": args.envs,
-        "raw_env_policy_steps_per_s": [raw_before, raw_after],
-        "eval_loop_policy_steps_per_s": st.policy_steps / st.wall_s if st.wall_s > 0 else None,
-        "eval_loop_policy_share_of_time": st.policy_s / st.wall_s if st.wall_s > 0 else None,
+        "raw_env_policy_steps_per_s": {"this_run": [raw_before, raw_after],
+                                       "before_the_early_evaluation": t_early["raw_env_policy_steps_per_s"]},
+        "eval_loop_policy_steps_per_s": t_early["loop_policy_steps"] / max(t_early["loop_s"], 1e-9),
+        "eval_loop_policy_share_of_time": t_early["policy_s"] / max(t_early["loop_s"], 1e-9),
         "early": {"designs": args.early, "cells": n_cells, "episodes": episodes,
                   "mean_episodes_per_cell": episodes / max(n_cells, 1),
                   "decided_early": int(sum(c.extra.get("early", 0) > 0 for c in res_e.cells)),
-                  "wall_s": early_s, "cpu_s": early_cpu_s, "from_journal": res_e.from_journal},
+                  "wall_s": early_s, "cpu_s": early_cpu_s, "timing": t_early},
         "full": {"designs": args.full, "cells": len(res_f.cells),
-                 "episodes": sum(c.episodes for c in res_f.cells), "wall_s": full_s,
-                 "from_journal": res_f.from_journal},
+                 "episodes": sum(c.episodes for c in res_f.cells), "wall_s": full_s, "timing": t_full},
         "agreement": agree,
         "whole_space_s": early_s / args.early * SPACE_SIZE,
         "whole_space_how": f"extrapolated from {args.early} designs (space:{args.early}) x {SPACE_SIZE}/{args.early}",
