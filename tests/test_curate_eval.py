@@ -139,3 +139,51 @@ def test_bad_input_is_one_line(tmp_path, capsys, argv, message):
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1 and "Traceback" not in err
     assert not (tmp_path / "o" / "eval_cells.csv").exists()
+
+
+def test_env_planner_episodes_depend_on_their_seed_only():
+    """The env hook evaluation relies on: a planned episode's numbers do not depend on the batch."""
+    import numpy as np
+
+    from simulate.designs import DesignSet
+    from simulate.env import EnvConfig, EpisodePlan, LocomotionEnv
+
+    ds = DesignSet.space(3)
+
+    def run(num_envs, order, threads):
+        env = LocomotionEnv(ds, EnvConfig(num_envs=num_envs, episode_s=0.2, threads=threads), seed=123)
+        env.steady_start_step = 10
+        todo, rows, ended, out = list(order), {}, {}, {}
+
+        def planner(ids):
+            dids, seeds = [], []
+            for i in ids:
+                ended[i] = rows.get(i)
+                rows[i] = todo.pop(0) if todo else None
+                e = rows[i] if rows[i] is not None else 0
+                dids.append(e % 3)
+                seeds.append(1000 + e)
+            k = len(ids)
+            return EpisodePlan(np.array(dids), np.tile([0.2, 0.1], (k, 1)), np.tile([1, 0], (k, 1)),
+                               np.array(seeds, dtype=np.uint64))
+
+        env.episode_planner = planner
+        obs, _ = env.reset(seed=5)
+        while len(out) < len(order):
+            obs, _, _, _, info = env.step(np.tanh(obs[:, :8]))
+            ep = info["episodes"]
+            for j, row in enumerate(ep["env_ids"]):
+                if ended[row] is not None:
+                    out[ended[row]] = (ep["design_ids"][j], ep["steady"]["tracking"][j], ep["steady"]["power"][j],
+                                       ep["mean_body_velocity"][j].tolist())
+        env.close()
+        return out
+
+    a = run(6, range(6), 2)
+    b = run(4, [5, 3, 1, 0, 2, 4], 1)
+    assert a == b
+    plain = LocomotionEnv(ds, EnvConfig(num_envs=2, episode_s=0.02), seed=0)
+    plain.reset(seed=0)
+    _, _, _, _, info = plain.step(np.zeros((2, 8)))
+    assert "steady" not in info["episodes"]  # without the hooks nothing changes
+    plain.close()
