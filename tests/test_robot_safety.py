@@ -111,3 +111,29 @@ def test_delay_line_interpolates_and_starts_full():
     assert d(np.array([3.0])).tolist() == [1.0]
     assert d(np.array([5.0])).tolist() == [2.0]  # 1.5 ticks back: between 1 and 3
     assert DelayLine(0.0, 0.01)(np.array([7.0])).tolist() == [7.0]
+
+
+class FakeKeyboard:
+    def __init__(self, keys):
+        self.pending = list(keys)
+
+    def keys(self):
+        return self.pending.pop(0) if self.pending else ""
+
+    def close(self):
+        pass
+
+
+def test_keyboard_teleop_and_estop():
+    from robot.teleop import FixedCommand, KeyboardTeleop
+
+    t = KeyboardTeleop(FakeKeyboard(["ww", "a", "dd", "x", "sss", " "]), max_vx=0.25)
+    assert t.poll() == (0.2, 0.0, False)
+    assert t.poll()[:2] == (0.2, 0.1)
+    assert abs(t.poll()[1] + 0.1) < 1e-12
+    assert t.poll() == (0.0, 0.0, False)
+    assert t.poll()[0] == -0.25  # limited
+    assert t.poll()[2] is True  # space: e-stop
+    assert FixedCommand(0.2, 0.1, FakeKeyboard(["", "q"])).poll() == (0.2, 0.1, False)
+    f = FixedCommand(0.2, 0.1, FakeKeyboard(["q"]))
+    assert f.poll()[2] is True
