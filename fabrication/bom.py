@@ -116,7 +116,8 @@ class Bom:
                 "", "| part | details | unit cost | quantity | total | category | legs | basis |",
                 "|---|---|---:|---:|---:|---|---|---|"]
         for l in self.lines:
-            rows.append(f"| {l.item.part} | {l.item.details} | {l.item.unit_cost_usd:.2f} | {l.quantity:.4f} {l.item.unit} | "
+            cost = f"{l.item.unit_cost_usd:.2f}" if l.item.unit_cost_usd > 0 else "not priced"
+            rows.append(f"| {l.item.part} | {l.item.details} | {cost} | {l.quantity:.4f} {l.item.unit} | "
                         f"{l.total_usd:.2f} | {l.item.category} | {'yes' if l.for_legs else ''} | {l.basis} |")
         rows.append(f"| **Total** | | | | **{self.total_usd:.2f}** | | | |")
         rows += ["", "| category | total (USD) | share |", "|---|---:|---:|"]
