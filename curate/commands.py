@@ -10,6 +10,7 @@ from __future__ import annotations
 def register(sub) -> None:
     _register_eval(sub)
     _register_curate(sub)
+    _register_pipeline(sub)
 
 
 # --- legs eval (evaluation of every design: curate/evaluate.py) -------------------------------
@@ -108,4 +109,46 @@ def _run_curate(args) -> int:
     else:
         print(f"curated {summary['metrics']['designs']} designs in {summary['seconds']['total']:.1f} s: "
               f"{summary['out']}/report.html")
+    return 0
+
+
+# --- legs pipeline (design set -> evaluation -> curation -> fabrication: curate/pipeline.py) -----
+
+def _register_pipeline(sub) -> None:
+    p = sub.add_parser(
+        "pipeline", help="design set -> evaluation -> curation -> cut files and MJCF of the curated legs, in one folder",
+        description="Evaluate a design set with a policy, curate it, and write the fabrication files and MuJoCo "
+                    "model of every selected design, with the report as DIR/index.html. Each stage is skipped "
+                    "when its outputs are there and up to date; --resume continues a killed evaluation.")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
+    p.add_argument("--designs", default=None, metavar="SPEC",
+                   help="'space' (all 409 legs), 'space:N' or a designs CSV (default: a spread of the shipped "
+                        "space sized for about 5 minutes on 2 cores)")
+    p.add_argument("--policy", default="shipped", metavar="POLICY",
+                   help="exported policy folder, checkpoint / run folder, or 'shipped' (default)")
+    p.add_argument("--full", action="store_true", help="evaluate every cell with all --episodes (no early stopping)")
+    p.add_argument("--episodes", type=int, default=100, metavar="N", help="episodes per cell, at most (<= 100)")
+    p.add_argument("--vx-cells", type=int, nargs=2, default=(-4, 4), metavar=("MIN", "MAX"),
+                   help="range of the v_x cell index i (default -4 4)")
+    p.add_argument("--wz-cells", type=int, nargs=2, default=(-2, 2), metavar=("MIN", "MAX"),
+                   help="range of the w_z cell index j (default -2 2)")
+    p.add_argument("--workers", type=int, default=1, metavar="N", help="evaluation worker processes")
+    p.add_argument("--ray", default=None, metavar="ADDRESS", help="spread the evaluation over Ray: 'local' or an address")
+    p.add_argument("--resume", action="store_true", help="continue a killed run's evaluation")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--no-fab", action="store_true", help="skip the fabrication files and MJCF of the selected designs")
+    p.set_defaults(func=_run_pipeline)
+
+
+def _run_pipeline(args) -> int:
+    from .pipeline import DEFAULT_DESIGNS, PipelineOptions, run_pipeline
+
+    opts = PipelineOptions(designs=args.designs or DEFAULT_DESIGNS, policy=args.policy, full=args.full,
+                           episodes=args.episodes, seed=args.seed, workers=args.workers, ray=args.ray,
+                           vx_cells=tuple(args.vx_cells), wz_cells=tuple(args.wz_cells),
+                           resume=args.resume, fab=not args.no_fab)
+    report = run_pipeline(args.out, opts)
+    ran = [k for k, v in report["stages"].items() if not v.get("skipped")]
+    print(f"legs pipeline: {args.out}/index.html ({len(ran)} stage(s) run, "
+          f"{len(report['stages']) - len(ran)} up to date, {report['seconds']:.0f} s)")
     return 0
