@@ -260,8 +260,10 @@ class Bus:
                 break
         else:
             return None
-        fw, result, _ = self._io(self.ph.read1ByteTxRx, self.port, dxl_id, XC330["Firmware Version"].address)
-        return model, (fw if result == self.sdk.COMM_SUCCESS else -1)
+        try:
+            return model, self.read_item(dxl_id, "Firmware Version")
+        except BusError:
+            return model, -1
 
     def scan(self) -> list[dict]:
         """Each servo and the board: answers?, model number, firmware, voltage."""
@@ -272,8 +274,10 @@ class Bus:
             if found is not None:
                 row["model_number"], row["firmware"] = found
                 if joint != "imu board":
-                    v, result, _ = self._io(self.ph.read2ByteTxRx, self.port, i, XC330["Present Input Voltage"].address)
-                    row["voltage_v"] = v * V_PER_VOLTAGE_UNIT if result == self.sdk.COMM_SUCCESS else None
+                    try:
+                        row["voltage_v"] = self.read_item(i, "Present Input Voltage") * V_PER_VOLTAGE_UNIT
+                    except BusError:
+                        row["voltage_v"] = None
             rows.append(row)
         return rows
 
