@@ -158,3 +158,16 @@ def test_real_robot_results_join_fig9(small_eval, tmp_path):
     html = (tmp_path / "both" / "report.html").read_text()
     assert "dashed: the real robot" in html and "Table 5" in html and '<td data-v="0.31">' in html
     assert s["real"] == {"table5_rows": 1}
+
+
+def test_report_commands_export_the_selected_leg(curated, legs):
+    import html
+    import re
+
+    out, _, _ = curated
+    text = html.unescape((out / "report.html").read_text())
+    cmd = re.search(r"legs sim export --designs selected_legs.csv --row (\d+) --out (vx\.xml)", text)
+    assert cmd, "the vx card shows its export command"
+    r = legs("sim", "export", "--designs", "selected_legs.csv", "--row", cmd.group(1), "--out", cmd.group(2), cwd=out)
+    assert r.returncode == 0, r.stderr
+    assert "nu 8" in r.stdout and (out / "vx.xml").exists()
