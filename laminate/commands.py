@@ -102,10 +102,12 @@ def cmd_solve_batch(args) -> int:
 def cmd_check(args) -> int:
     from .design import read_csv
     from .leg import evaluate
+    from .materials import DEFAULT_CONSTANTS, load_stack
     from .report import leg_report
 
     records = read_csv(args.file, require_shape=True)
-    legs = [evaluate(r.design, r.shape) for r in records]
+    stacks = {name: load_stack(name) for name in {r.stack for r in records}}  # a row's stack column (none: paper)
+    legs = [evaluate(r.design, r.shape, DEFAULT_CONSTANTS.with_stack(stacks[r.stack])) for r in records]
     if args.json:
         print(json.dumps([leg.to_json() for leg in legs]))
     else:

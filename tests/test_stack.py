@@ -114,3 +114,12 @@ def test_hinge_gaps_and_the_mujoco_model_follow_the_stack():
         sum(p.mass_kg for p in leg_mass_properties(inch_leg).values()))
     box_paper, box_inch = _box_leg_parts(known_leg()), _box_leg_parts(inch_leg)
     assert box_inch["femur"].mass_kg / box_paper["femur"].mass_kg == pytest.approx(0.063 * INCH_M / 1.7e-3)
+
+
+def test_legs_check_evaluates_each_row_for_its_stack(tmp_path, capsys):
+    path = tmp_path / "mixed.csv"
+    path.write_text(format_csv([LegRecord(KNOWN_DESIGN, KNOWN_SHAPE), LegRecord(KNOWN_DESIGN, KNOWN_SHAPE, None, "imperial")]))
+    assert main(["check", str(path), "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [(r["stack"], r["valid"]) for r in rows] == [("paper", True), ("imperial", False)]
+    assert rows[1]["stiffness"]["series"] == pytest.approx(evaluate(KNOWN_DESIGN, KNOWN_SHAPE, IMPERIAL).series_spring_stiffness)
