@@ -28,7 +28,7 @@ for the largest fold φ over the stroke.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -258,8 +258,12 @@ def check_leg(leg, stack: LayerStack | None = None, limits: PrbmLimits = PrbmLim
         torque, lever = walking_load_estimate(leg, limits)
         case = (f"walking estimate: {limits.trot_peak_force_factor:.3f} x {limits.robot_mass_kg:g} kg x g at the "
                 f"{lever * 1e3:.0f} mm knee-foot lever (no --loads)")
-    flexures.append(check_flexure("series_spring", series, torque, case, leg.shape.l_ss, C.spring_width_m, limits,
-                                  C.prbm_gamma, C.prbm_k_theta, C.l_j_m))
+    walking = check_flexure("series_spring", series, torque, case, leg.shape.l_ss, C.spring_width_m, limits,
+                            C.prbm_gamma, C.prbm_k_theta, C.l_j_m)
+    if walking.flags:  # the walking moment is dynamic: another k_s changes it (the estimate cannot tell how)
+        walking = replace(walking, fixes=walking.fixes + (
+            f"another k_s than {leg.design.series_stiffness:g} N·m/rad, checked with `legs sim loads`",))
+    flexures.append(walking)
     flexures.append(check_flexure("series_spring", series, limits.servo_torque_nm,
                                   f"servo stall {limits.servo_torque_nm:g} N·m through the spring (information: a "
                                   "blocked foot)", leg.shape.l_ss, C.spring_width_m, limits, C.prbm_gamma,

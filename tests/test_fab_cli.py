@@ -123,7 +123,8 @@ def test_a_flexure_flag_stops_fab_unless_accepted(tmp_path, designs_csv, capsys)
     out = tmp_path / "flagged"
     assert main(["fab", "--designs", str(designs_csv), "--row", "0", "--out", str(out), "--no-preview"]) == 1
     err = capsys.readouterr().err
-    assert "series_spring (walking estimate" in err and "fix:" in err and "mm thick" in err and "--accept-flags" in err
+    assert "series_spring (walking estimate" in err and "fix:" in err and "mm thick" in err and "mm wide" in err
+    assert "another k_s" in err and "--accept-flags" in err
     assert not out.exists()
     assert main(["fab", "--designs", str(designs_csv), "--row", "0", "--out", str(out), "--no-preview",
                  "--accept-flags", "--json"]) == 0
