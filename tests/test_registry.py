@@ -10,7 +10,7 @@ import pytest
 from laminate import cli
 
 TOP_LEVEL = {"solve", "check", "span", "space", "fab", "prbm", "sim", "train", "curves", "export", "play", "walk",
-             "eval", "curate"}
+             "eval", "curate", "robot"}
 HEAVY = ("scipy", "torch", "mujoco", "matplotlib", "ray", "shapely", "trimesh", "onnxruntime", "ezdxf")
 
 
