@@ -83,8 +83,8 @@ def test_killed_evaluation_resumes_to_the_same_cells(run, tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     assert "continuing the evaluation" in r.stderr
     assert (work / "eval" / "eval_cells.csv").read_text() == (out / "run" / "eval" / "eval_cells.csv").read_text()
-    # the same cells: curation and the index are still up to date
-    assert "[3/4] curate: up to date" in r.stderr and "[4/4] index: up to date" in r.stderr
+    # the same cells: curation (and its fabrication) is not redone; only the index page shows the new times
+    assert "[3/4] curate: up to date" in r.stderr
 
 
 @pytest.mark.parametrize("args, field", [
