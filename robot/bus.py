@@ -181,6 +181,25 @@ def _decode(raw: bytes, item_name: str, base: int) -> int:
     return it.decode(raw, base)
 
 
+def _port_class(sdk):
+    """dynamixel-sdk's PortHandler with an adjustable answer timeout (the SDK's is fixed by its module
+    constant LATENCY_TIMER = 16 ms: 2 x 16 + 2 ms per packet): set-up and scans can wait longer
+    than the 100 Hz ticks should."""
+
+    class Port(sdk.PortHandler):
+        latency_ms = 16.0
+
+        def setPacketTimeout(self, packet_length):
+            self.packet_start_time = self.getCurrentTime()
+            self.packet_timeout = self.tx_time_per_byte * packet_length + self.latency_ms * 2.0 + 2.0
+
+    return Port
+
+
+SETUP_LATENCY_MS = 100.0  # answer timeout ~0.2 s while configuring and scanning
+TICK_LATENCY_MS = 16.0  # the SDK's own: ~34 ms, three ticks, before a read counts as missed
+
+
 class Bus:
     """The robot's bus on a serial port, through dynamixel-sdk."""
 
@@ -203,7 +222,8 @@ class Bus:
         if not Path(self.port_name).exists():
             raise InputError(f"--port: {self.port_name} does not exist (is the robot plugged in, or the "
                              f"virtual robot running?)")
-        self.port = self.sdk.PortHandler(self.port_name)
+        self.port = _port_class(self.sdk)(self.port_name)
+        self.port.latency_ms = SETUP_LATENCY_MS
         try:
             ok = self.port.openPort() and self.port.setBaudRate(self.baud)
         except Exception as e:  # serial.SerialException and OSError
@@ -330,6 +350,10 @@ class Bus:
             self.write_block(i, INDIRECT_ADDRESS_1, b"".join(src.to_bytes(2, "little") for src in SERVO_READ_SOURCES),
                              "Indirect Address 1..")
         self.write(self.cal.board_id, "Return Delay Time", 0, BOARD)
+
+    def patience(self, setup: bool) -> None:
+        """Answer timeouts for set-up (long) or for ticks (the SDK's ~34 ms)."""
+        self.port.latency_ms = SETUP_LATENCY_MS if setup else TICK_LATENCY_MS
 
     def torque(self, on: bool) -> None:
         for i in self.cal.ids:

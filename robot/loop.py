@@ -160,6 +160,7 @@ def run(bus: Bus, policy, contract: dict, design, source, log: TickLog, config: 
             bus.torque(True)
             torque = True
             bus.set_watchdog(config.watchdog_s)
+            bus.patience(setup=False)
         except BusError as e:
             stop = Stop(str(e), "fault")
         missed = 0
@@ -244,6 +245,7 @@ def run(bus: Bus, policy, contract: dict, design, source, log: TickLog, config: 
         stop = Stop("stopped by SIGINT", "signal")
     finally:
         stop = stop or Stop("stopped (exception)", "fault")
+        bus.patience(setup=True)
         failed = bus.torque_off_quietly() if torque or stop.kind != "fault" else []
         if failed:
             stop.reason += f" (torque off failed: {failed[0]})"

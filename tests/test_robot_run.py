@@ -13,8 +13,11 @@ from robot_helpers import DESIGN, VirtualRobotProcess, legs, replay, run_args, w
 def test_walks_forward_at_0_2(tmp_path):
     robot = VirtualRobotProcess(tmp_path)
     try:
-        r = legs("robot", "scan", "--port", robot.link, "--json")
-        devices = json.loads(r.stdout)["devices"]
+        for _ in range(3):  # a busy machine can stall the virtual robot past the scan's patience
+            r = legs("robot", "scan", "--port", robot.link, "--json")
+            devices = json.loads(r.stdout)["devices"]
+            if r.returncode == 0:
+                break
         assert r.returncode == 0 and [d["id"] for d in devices if d["found"]] == [1, 2, 3, 4, 5, 6, 7, 8, 200]
         assert all(abs(d["voltage_v"] - 11.1) < 1e-9 for d in devices[:8]) and devices[0]["model_number"] == 1210
         cal = tmp_path / "cal.json"

@@ -63,6 +63,8 @@ def main():
                      "--max-missed-reads", "10", "--watchdog", "1.0")
             if r.returncode != 0:
                 print(r.stderr, file=sys.stderr)
+            if not log.exists():
+                sys.exit("bench_robot: the run did not start (see above)")
             summary = json.loads(legs("robot", "replay", str(log), "--json").stdout)
     alone = inference_alone(args.inferences)
     result = {
