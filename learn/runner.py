@@ -156,12 +156,15 @@ class ContractPolicyRunner:
 
     def step(self, data, command) -> np.ndarray:
         """One policy step: sense (delayed), act, set joint targets 0.5·a + q_offset, run `substeps`
-        physics steps."""
+        physics steps, bring the sensors up to the new state."""
         action = self.act(data, command, self.delayed(data))
         data.ctrl[self._actuators] = self.action_scale * action + self.q_offset
         self.last_action = action.astype(float)
         for _ in range(self.substeps):
             self.mujoco.mj_step(self.model, data)
+        # sensors of the state at the end of the step (the contract's conventions.sensing): mj_step leaves
+        # sensordata one physics step old; the next mj_step recomputes all of this, physics is unchanged
+        self.mujoco.mj_forward(self.model, data)
         return action
 
 
