@@ -13,7 +13,6 @@ All episodes run in one batched `mujoco.rollout` call (threads: all cores).
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import time
@@ -22,7 +21,6 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from laminate.errors import InputError
-
 from laminate.prbm_check import LOADS_FORMAT  # the file format the flexure check reads
 
 
