@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import math
+import select
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -184,7 +185,7 @@ def _decode(raw: bytes, item_name: str, base: int) -> int:
 def _port_class(sdk):
     """dynamixel-sdk's PortHandler with an adjustable answer timeout (the SDK's is fixed by its module
     constant LATENCY_TIMER = 16 ms: 2 x 16 + 2 ms per packet): set-up and scans can wait longer
-    than the 100 Hz ticks should."""
+    than the 100 Hz ticks should. Waiting for an answer sleeps on the port instead of spinning."""
 
     class Port(sdk.PortHandler):
         latency_ms = 16.0
@@ -192,6 +193,13 @@ def _port_class(sdk):
         def setPacketTimeout(self, packet_length):
             self.packet_start_time = self.getCurrentTime()
             self.packet_timeout = self.tx_time_per_byte * packet_length + self.latency_ms * 2.0 + 2.0
+
+        def readPort(self, length):
+            # the SDK polls this in a tight loop while it waits for an answer: wait on the port instead
+            # (up to 1 ms, woken by the first byte) so the wait does not take the CPU from others
+            if self.ser.in_waiting == 0:
+                select.select([self.ser.fileno()], [], [], 0.001)
+            return self.ser.read(length)
 
     return Port
 

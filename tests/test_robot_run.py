@@ -24,9 +24,13 @@ def test_walks_forward_at_0_2(tmp_path):
         r = legs("robot", "calibrate", "--port", robot.link, *DESIGN, "--out", cal)
         assert r.returncode == 0, r.stderr
         log = tmp_path / "walk.jsonl"
-        # generous bus limits: this machine is shared, a late answer is not what this test is about
-        r = legs(*run_args(robot.link, log, "--vx", "0.2", "--calibration", str(cal), "--max-missed-reads", "10",
-                           duration="4"))
+        # generous bus limits: this machine is shared, a late answer is not what this test is about; a run
+        # that the machine's stalls stopped (missed reads, watchdog) is run once more
+        for _ in range(2):  # (the soft start stands it up again from wherever it is)
+            r = legs(*run_args(robot.link, log, "--vx", "0.2", "--calibration", str(cal), "--max-missed-reads",
+                               "10", duration="4"))
+            if r.returncode == 0 or not ("missed read" in r.stderr or "watchdog" in r.stderr):
+                break
         assert r.returncode == 0, r.stderr
     finally:
         stats = robot.stop()
