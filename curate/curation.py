@@ -358,13 +358,17 @@ def step_fab(out: Path, progress=None) -> dict:
             target = out / "standouts" / name
             write_outputs(files, target)
             atomic_write(target / "robot.xml", xml)
-            status[name] = {"ok": True, "files": len(files) + 1, "bom_total_usd": summary["bom_total_usd"]}
-            line = f"{len(files) + 1} files, BOM {summary['bom_total_usd']:.2f} USD"
+            flags = list(summary.get("prbm_flags", []))
+            status[name] = {"ok": True, "files": len(files) + 1, "bom_total_usd": summary["bom_total_usd"],
+                            "prbm_flags": flags}
+            line = f"{len(files) + 1} files, BOM {summary['bom_total_usd']:.2f} USD" + (
+                f"; {len(flags)} flexure flag(s), see its plan.md" if flags else "")
         rate = n / max(time.perf_counter() - t0, 1e-9)
         _say(progress, f"  fab {name}: {line} [{n}/{len(legs)}, ETA {(len(legs) - n) / rate:.0f} s]")
     (out / "standouts").mkdir(exist_ok=True)
     atomic_write(out / "standouts" / "fab.json", json.dumps(status, indent=1) + "\n")
-    return {"fabricated": sum(v["ok"] for v in status.values()), "not_fabricable": sum(not v["ok"] for v in status.values())}
+    return {"fabricated": sum(v["ok"] for v in status.values()), "not_fabricable": sum(not v["ok"] for v in status.values()),
+            "flagged": sum(bool(v.get("prbm_flags")) for v in status.values())}
 
 
 # -- the whole pipeline --------------------------------------------------------------------------------

@@ -102,6 +102,11 @@ def _commands(name: str, row: int, fab: dict | None) -> str:
     if fab is not None and fab.get(name, {}).get("ok"):
         done = (f'<div class="small">Written by --fab: <a href="standouts/{_e(name)}/plan.md">standouts/{_e(name)}/</a> '
                 f'(cut files, printed parts, BOM {fab[name]["bom_total_usd"]:.2f} USD, plan, robot.xml)</div>')
+        flags = fab[name].get("prbm_flags") or []
+        if flags:
+            done += ('<div class="small"><b>Flexure check flags</b> (written all the same; <code>legs fab</code> '
+                     'refuses this leg without <code>--accept-flags</code>):<ul>'
+                     + "".join(f"<li>{_e(f)}</li>" for f in flags) + "</ul></div>")
     elif fab is not None and name in fab:
         done = f'<div class="small"><b>Not fabricable as it is:</b> {_e(fab[name]["error"])}</div>'
     return (f'<div class="small">Fabricate it and export its MuJoCo model (run in this report\'s folder):</div>'

@@ -35,3 +35,13 @@ def test_fab_writes_every_selected_design(tmp_path, legs):
             assert s["error"] and not (out / "standouts" / name).exists()
     html = (out / "report.html").read_text()
     assert f'href="standouts/{ok[0]}/plan.md"' in html
+
+
+def test_flexure_flags_of_a_fabricated_design_show_on_its_card():
+    from curate.report import _commands
+
+    fab = {"vx": {"ok": True, "files": 45, "bom_total_usd": 800.0,
+                  "prbm_flags": ["series spring: safety factor 1.2 < 1.5 at the walking-load estimate"]}}
+    html = _commands("vx", 0, fab)
+    assert "Flexure check flags" in html and "safety factor 1.2" in html and "--accept-flags" in html
+    assert "Flexure check flags" not in _commands("vx", 0, {"vx": {**fab["vx"], "prbm_flags": []}})
