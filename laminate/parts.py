@@ -23,6 +23,16 @@ its fold range (strain limit) and, on the side the hinge folds towards, wide eno
 rigid faces do not meet: gap >= 2·s·tan(φ/2), s the layer's far face from the polyester.
 Every chain is laid so that its hinges fold towards the thin-fiberglass side; the stiffener
 is on the convex side.
+
+Screws of a joint between two parts (crank flap on the coupler, series tail on the crank) sit
+on solid laminate of both: each hole centre keeps half the hinge gap plus the hole's radius plus
+0.5 mm (HOLE_EDGE_M) from every hinge centre, and the hole's radius plus 0.5 mm from a flexible
+link or a strip end. The nominal offsets are used where they fit; otherwise the row moves along
+the link into the free window (at least min_hole_pitch_m apart), and where the window holds one
+screw but not two in a row, the two sit side by side across the strip. The series tail stops
+where the crank's solid stretch ends (beyond, at b, it would run into the coupler). A leg whose
+series spring's flexible link (γ·l_ss from the knee) reaches past that point has nothing to screw
+its tail onto and is refused with the stiffness or crank length that would fit.
 """
 
 from __future__ import annotations
@@ -43,6 +53,7 @@ from .materials import ADHESIVE, Layer, LayerStack
 
 STIFFENER_BOND = "adhesive_stiffener"
 RIGID, CORE, FLEX_THIN, FLEX_THICK = "rigid", "core", "flex_thin", "flex_thick"
+HOLE_EDGE_M = 0.5e-3  # solid laminate a screw hole keeps round it (to a hinge gap, a flexible link, an edge)
 
 
 @dataclass(frozen=True)
@@ -62,6 +73,8 @@ class PartsConfig:
     ground_hole_offsets_m: tuple = (7.5e-3, 12.0e-3)  # base pad / knee bracket screws, from the knee a
     horn_hole_offsets_m: tuple = (4.5e-3, 10.0e-3)  # input link to knee horn adapter, before the flexible link
     foot_hole_back_m: float = 6e-3  # foot cap screw, back from the foot tip
+    min_hole_pitch_m: float = 3.2e-3  # two screws in a row along a link: M2 clearance plus a 1 mm web
+    hole_pair_across_m: float = 3.75e-3  # where a link has room for one row only: two screws side by side, ± this
     foot_cap_wall_m: float = 1.5e-3  # strip stops this short of e; the printed cap's wall reaches e
     hip_horn_pcd_m: float = 16e-3  # hip horn bolt circle (4 screws, turned 45° to fit the plate)
     hip_centre_hole_d_m: float = 3.2e-3
@@ -72,7 +85,8 @@ class PartsConfig:
 
     def __post_init__(self):
         for name in ("femur_width_m", "screw_hole_d_m", "hinge_strain_limit", "min_hinge_gap_m",
-                     "flap_length_m", "tip_length_m", "foot_cap_wall_m"):
+                     "flap_length_m", "tip_length_m", "foot_cap_wall_m", "min_hole_pitch_m",
+                     "hole_pair_across_m"):
             if not getattr(self, name) > 0:
                 raise InputError(f"parts config: {name} must be > 0, got {getattr(self, name)}")
 
@@ -273,19 +287,25 @@ class _Chain:
         self.segments.append(Segment(name, body, kind, float(u0), float(u1), float(ref_u),
                                      tuple(map(float, ref_xy)), tuple(map(float, _unit(direction)))))
 
-    def hole(self, name, u, d, role="screw"):
-        self.holes.append(Hole(name, (float(u), self.w / 2), float(d), role))
+    def hole(self, name, u, d, role="screw", v=None):
+        self.holes.append(Hole(name, (float(u), float(self.w / 2 if v is None else v)), float(d), role))
 
-    def build(self, hinge_folds: dict[str, tuple[float, np.ndarray]]) -> Part:
-        """`hinge_folds`: joint -> (u, signed folds (K,) in the leg frame)."""
-        # Lay the chain so that its hinges fold towards the bottom (thin) side: pick the sign of
-        # the largest fold.
+    def fold(self, hinge_folds: dict[str, tuple[float, np.ndarray]]) -> None:
+        """Lay the hinges (`hinge_folds`: joint -> (u, signed folds (K,) in the leg frame)) so that
+        they fold towards the bottom (thin) side: the sign of the largest fold picks the face."""
         all_folds = np.concatenate([f for _, f in hinge_folds.values()]) if hinge_folds else np.zeros(1)
         self.fold_sign = 1.0 if all_folds[np.argmax(np.abs(all_folds))] >= 0 else -1.0
         for joint, (u, folds) in hinge_folds.items():
             signed = self.fold_sign * folds
             self.hinges.append(Hinge(joint, float(u), float(signed.min()), float(signed.max()),
                                      _gaps(signed, self.stack, self.cfg, f"{joint} ({self.name})"), float(signed[0])))
+
+    def gap(self, joint: str) -> float:
+        """Widest layer gap of hinge `joint` (after `fold`): screw holes keep clear of it."""
+        return max(g for _, g in next(h for h in self.hinges if h.joint == joint).gaps_m)
+
+    def build(self) -> Part:
+        """The part's laminate (after `fold` and the holes)."""
         names = [l.name for l in fab_layers(self.stack)]
         by_kind = kind_layers(self.stack)
         geoms = {n: [] for n in names}
@@ -322,12 +342,12 @@ def _adhesive_between_neighbours(lam: Laminate, stack: LayerStack) -> Laminate:
 def _check_holes(part: Part, stack: LayerStack) -> None:
     """Screw holes must go through solid laminate (not a hinge gap or a bare flexible link)."""
     for hole in part.holes:
-        disc = Point(hole.center).buffer(hole.diameter_m / 2 + 0.5e-3)
+        disc = Point(hole.center).buffer(hole.diameter_m / 2 + HOLE_EDGE_M)
         seg = next((s for s in part.segments if s.u0 <= hole.center[0] <= s.u1), None)
         if seg is None or seg.kind not in (RIGID, CORE):
             raise InputError(f"{part.name}: hole {hole.name} is not on a rigid stretch of the strip")
         for h in part.hinges:
-            if abs(hole.center[0] - h.u) < max(g for _, g in h.gaps_m) / 2 + hole.diameter_m / 2 + 0.5e-3:
+            if abs(hole.center[0] - h.u) < max(g for _, g in h.gaps_m) / 2 + hole.diameter_m / 2 + HOLE_EDGE_M:
                 raise InputError(f"{part.name}: hole {hole.name} falls in hinge {h.joint}; the link is too short")
         width = part.laminate.bounds()[3]
         solid = _union([box(s.u0, 0.0, s.u1, width) for s in part.segments if s.kind in (RIGID, CORE)])
@@ -335,8 +355,41 @@ def _check_holes(part: Part, stack: LayerStack) -> None:
             raise InputError(f"{part.name}: hole {hole.name} runs off the rigid strip")
 
 
+def _fit_in_row(nominal, lo: float, hi: float, pitch: float) -> list[float] | None:
+    """Offsets of a row of screws along a link: the nominal ones when they lie in [lo, hi];
+    otherwise each is moved into the window, keeping `pitch` between neighbours. None when
+    the row does not fit."""
+    x = sorted(float(v) for v in nominal)
+    if not x or (x[0] >= lo and x[-1] <= hi):
+        return x
+    x = [min(max(v, lo), hi) for v in x]
+    for k in range(1, len(x)):
+        x[k] = max(x[k], x[k - 1] + pitch)
+    x[-1] = min(x[-1], hi)
+    for k in range(len(x) - 2, -1, -1):
+        x[k] = min(x[k], x[k + 1] - pitch)
+    return x if x[0] >= lo else None
+
+
+def screw_layout(nominal, lo: float, hi: float, cfg: PartsConfig, width_m: float) -> list[tuple] | None:
+    """Where a joint's screws go, as (offset along the link, v across the strip): the nominal
+    row, moved along the link into the free window [lo, hi] between hinge gaps and strip ends
+    if need be; where the window holds one screw but not a row of two, the two sit side by side
+    across the strip (±hole_pair_across_m), still two screws so the joint cannot pivot.
+    None when not even one screw fits."""
+    row = _fit_in_row(nominal, lo, hi, cfg.min_hole_pitch_m)
+    if row is not None:
+        return [(x, width_m / 2) for x in row]
+    if len(nominal) != 2 or hi < lo:
+        return None
+    x = min(max(float(np.mean(nominal)), lo), hi)
+    return [(x, width_m / 2 - cfg.hole_pair_across_m), (x, width_m / 2 + cfg.hole_pair_across_m)]
+
+
 # ---------------------------------------------------------------------------------------------
-def _fourbar(leg, stack: LayerStack, cfg: PartsConfig, w: float) -> Part:
+def _fourbar(leg, stack: LayerStack, cfg: PartsConfig, w: float) -> tuple[Part, list, float]:
+    """The four-bar strip, the crank's tail screws ((offset from the series tail's start, v), which the
+    tail's match) and where the crank's solid stretch ends (from the knee a)."""
     P = leg.points
     a, b, c, d, e = (np.asarray(P[n]) for n in "abcde")
     a0, b0, c0, d0, e0 = a[0], b[0], c[0], d[0], e[0]
@@ -366,14 +419,31 @@ def _fourbar(leg, stack: LayerStack, cfg: PartsConfig, w: float) -> Part:
         "d": (u_d, _turn(_unit(d - a), _unit(c - d))),
         "c": (u_c, _turn(_unit(c - d), ce)),
     }
+    ch.fold(folds)
     hs = cfg.screw_hole_d_m
-    for k, x in enumerate(cfg.flap_hole_offsets_m):
-        if x < flap - 1.5e-3:
-            ch.hole(f"flap_{k}", u_b - x, hs)
-            ch.hole(f"coupler_flap_{k}", u_c + b_along - x, hs)
+    clear = hs / 2 + HOLE_EDGE_M + 1e-6  # hole centre to a gap's edge or a strip end
+    gap_a, gap_b, gap_c = ch.gap("a"), ch.gap("b"), ch.gap("c")
+    # Flap screws, measured from b: clear of hinge b's gap, on the flap, and on the coupler clear of hinge c.
+    flap_holes = screw_layout([x for x in cfg.flap_hole_offsets_m if x < flap - 1.5e-3], gap_b / 2 + clear,
+                              min(flap, b_along - gap_c / 2) - clear, cfg, w)
+    if flap_holes is None:
+        raise InputError(f"fourbar: the crank's flap ({flap * 1e3:.1f} mm, coupler b-c {b_along * 1e3:.1f} mm) has no "
+                         f"room for an M2 screw clear of hinge b's {gap_b * 1e3:.1f} mm gap; lengthen flap_length_m "
+                         "or choose a design with a longer coupler")
+    for k, (x, v) in enumerate(flap_holes):
+        ch.hole(f"flap_{k}", u_b - x, hs, v=v)
+        ch.hole(f"coupler_flap_{k}", u_c + b_along - x, hs, v=v)
+    # Series tail screws, measured from the tail's start (γ·l_ss from the knee a): on the tail (past the
+    # flexible link, before j) and on the crank's solid stretch between the gaps of hinges a and b.
     r_tail = leg.constants.prbm_gamma * leg.shape.l_ss
-    for k, x in enumerate(cfg.tail_hole_offsets_m):
-        ch.hole(f"crank_tail_{k}", u_a - (r_tail + x), hs)
+    l_tail = float(np.linalg.norm(np.asarray(P["j"])[0] - a0)) - r_tail
+    crank_end = l_ab - gap_b / 2
+    tail_holes = screw_layout(cfg.tail_hole_offsets_m, max(r_tail, gap_a / 2) + clear - r_tail,
+                              min(crank_end, r_tail + l_tail) - clear - r_tail, cfg, w)  # from the tail's start
+    if tail_holes is None:
+        _series_tail_error(leg, r_tail, crank_end, gap_b, 2 * clear)
+    for k, (x, v) in enumerate(tail_holes):
+        ch.hole(f"crank_tail_{k}", u_a - (r_tail + x), hs, v=v)
     for k, x in enumerate(cfg.ground_hole_offsets_m):
         ch.hole(f"ground_{k}", u_a + x, hs)
     ch.hole("foot_cap", u_c + l_ce - cfg.foot_hole_back_m, hs)
@@ -384,10 +454,28 @@ def _fourbar(leg, stack: LayerStack, cfg: PartsConfig, w: float) -> Part:
         ch.segment("ground_under_pad", "a-d", CORE, u_a, u_a + i_r, u_a, a0, d0 - a0)
         ch.segment("ground", "a-d", RIGID, u_a + i_r, u_d, u_a, a0, d0 - a0)
         ch.segments.sort(key=lambda s: s.u0)
-    return ch.build(folds)
+    return ch.build(), tail_holes, crank_end
 
 
-def _springs(leg, stack: LayerStack, cfg: PartsConfig, w: float, knee_gap_m: float) -> Part:
+def _series_tail_error(leg, r_tail: float, crank_end: float, gap_b: float, room: float):
+    """The series spring's flexible link reaches past the crank's solid stretch: say so, and what to change."""
+    gamma, l_ss, l_ab = leg.constants.prbm_gamma, leg.shape.l_ss, leg.shape.l_ab
+    l_max = (crank_end - room) / gamma
+    k_min = leg.series_spring_stiffness * l_ss / l_max if l_max > 0 else float("inf")
+    raise InputError(
+        f"fourbar: the series spring's tail cannot be screwed onto the crank: its flexible link ends "
+        f"{r_tail * 1e3:.1f} mm from the knee ({gamma:g} x l_ss {l_ss * 1e3:.1f} mm) but the crank's solid stretch ends "
+        f"{crank_end * 1e3:.1f} mm from the knee (l_ab {l_ab * 1e3:.1f} mm less half of hinge b's {gap_b * 1e3:.1f} mm "
+        f"gap), and an M2 screw needs {room * 1e3:.1f} mm of solid tail and crank; choose a stiffer series spring "
+        f"(series_stiffness >= {k_min:.2f} N*m/rad, l_ss <= {l_max * 1e3:.1f} mm) or a design with a crank longer "
+        f"than {(r_tail + room + gap_b / 2) * 1e3:.1f} mm")
+
+
+def _springs(leg, stack: LayerStack, cfg: PartsConfig, w: float, knee_gap_m: float, tail_holes,
+             crank_end_m: float) -> Part:
+    """`tail_holes`: (offset from the tail's start, v) of the crank's tail screws, which the tail's match;
+    `crank_end_m`: where the crank's solid stretch ends, from a: the tail stops there at the latest (past
+    it, at b, it would run into the coupler)."""
     P, C = leg.points, leg.constants
     a, f, j = (np.asarray(P[n]) for n in "afj")
     a0, f0, j0 = a[0], f[0], j[0]
@@ -436,14 +524,15 @@ def _springs(leg, stack: LayerStack, cfg: PartsConfig, w: float, knee_gap_m: flo
     u_j = u_f + l_af + float(np.linalg.norm(j0 - a0))
     ch.segment("input", "a-f", RIGID, u_f, u_s0, u_f, f0, a0 - f0)
     ch.segment("series_flexible", "a-j", FLEX_THICK, u_s0, u_s1, u_a, a0, j0 - a0)
-    ch.segment("series_tail", "a-j", RIGID, u_s1, u_j, u_a, a0, j0 - a0)
+    ch.segment("series_tail", "a-j", RIGID, u_s1, min(u_j, u_a + crank_end_m), u_a, a0, j0 - a0)
     for k, x in enumerate(cfg.horn_hole_offsets_m):
         ch.hole(f"horn_{k}", u_s0 - x, cfg.screw_hole_d_m, "horn")
-    for k, x in enumerate(cfg.tail_hole_offsets_m):
-        ch.hole(f"tail_{k}", u_s1 + x, cfg.screw_hole_d_m)
+    for k, (x, v) in enumerate(tail_holes):
+        ch.hole(f"tail_{k}", u_s1 + x, cfg.screw_hole_d_m, v=v)
     ch.joints.update({"a": (u_a, w / 2), "series_start": (u_s0, w / 2), "series_end": (u_s1, w / 2),
                       "j": (u_j, w / 2)})
-    return ch.build(hinge_folds)
+    ch.fold(hinge_folds)
+    return ch.build()
 
 
 def _femur(leg, stack: LayerStack, cfg: PartsConfig) -> Part:
@@ -485,12 +574,12 @@ def leg_parts(leg, stack: LayerStack | None = None, config: PartsConfig | None =
     if not leg.closes:
         raise InputError("leg: the linkage does not close at every keyframe; nothing to fabricate")
     w = leg.constants.spring_width_m
-    fourbar = _fourbar(leg, stack, cfg, w)
+    fourbar, tail, crank_end = _fourbar(leg, stack, cfg, w)
     knee = next(h for h in fourbar.hinges if h.joint == "a")
     knee_gap = max(g for _, g in knee.gaps_m)
-    parts = (fourbar, _springs(leg, stack, cfg, w, knee_gap), _femur(leg, stack, cfg))
+    parts = (fourbar, _springs(leg, stack, cfg, w, knee_gap, tail, crank_end), _femur(leg, stack, cfg))
     return LegParts(leg=leg, stack=stack, config=cfg, parts=parts, layers=fab_layers(stack))
 
 
-__all__ = ["PartsConfig", "Part", "LegParts", "Segment", "Hinge", "Hole", "leg_parts", "fab_layers",
+__all__ = ["PartsConfig", "Part", "screw_layout", "LegParts", "Segment", "Hinge", "Hole", "leg_parts", "fab_layers",
            "layer_offsets", "STIFFENER_BOND"]
