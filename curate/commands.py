@@ -31,6 +31,8 @@ def _register_eval(sub) -> None:
     p.add_argument("--full", action="store_true", help="no early stopping: every cell takes --episodes episodes")
     p.add_argument("--min-episodes", type=int, default=8, metavar="N", help="episodes before the test may stop (8)")
     p.add_argument("--alpha", type=float, default=0.05, help="error probability per side of the early stop (0.05)")
+    p.add_argument("--cot-error", type=float, default=0.02, metavar="R",
+                   help="early stopping: feasible moving cells run on until their COT's standard error is R of it")
     p.add_argument("--vx-cells", type=int, nargs=2, default=(-4, 4), metavar=("MIN", "MAX"),
                    help="range of the v_x cell index i (default -4 4)")
     p.add_argument("--wz-cells", type=int, nargs=2, default=(-2, 2), metavar=("MIN", "MAX"),
@@ -50,6 +52,7 @@ def _run_eval(args) -> int:
 
     settings = EvalSettings(vx_cells=tuple(args.vx_cells), wz_cells=tuple(args.wz_cells), episodes=args.episodes,
                             full=args.full, min_episodes=args.min_episodes, alpha=args.alpha, seed=args.seed,
+                            cot_rel_error=args.cot_error,
                             num_envs=args.envs)
     policy = load_policy(args.policy)
     pairs = design_pairs(args.designs)

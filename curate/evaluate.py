@@ -77,6 +77,7 @@ class EvalSettings:
     steady_from_s: float = 1.0
     num_envs: int = 128
     chunk: int = 4  # episodes a still-undecided cell asks for at a time after its first min_episodes
+    cot_rel_error: float = 0.02  # early stopping: a feasible moving cell runs on until its COT's standard error is this small
 
     def __post_init__(self):
         object.__setattr__(self, "vx_cells", _cell_range("--vx-cells", self.vx_cells))
@@ -88,6 +89,8 @@ class EvalSettings:
                 raise InputError(f"--{name.replace('_', '-')}: expected a whole number in {lo}..{hi}, got {v!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
             raise InputError(f"--seed: expected a whole number >= 0, got {self.seed!r}")
+        if not (isinstance(self.cot_rel_error, (int, float)) and 0.0 <= self.cot_rel_error < 1.0):
+            raise InputError(f"--cot-error: expected a number in [0, 1), got {self.cot_rel_error!r}")
         if not (0.0 < self.steady_from_s < self.episode_s):
             raise InputError(f"steady_from_s: must lie in (0, episode_s = {self.episode_s:g}), got {self.steady_from_s!r}")
 
@@ -101,7 +104,7 @@ class EvalSettings:
     def result_key(self) -> dict:
         """The settings the cells depend on (checked on --resume)."""
         d = asdict(self)
-        for k in ("num_envs", "chunk"):
+        for k in ("num_envs", "chunk") + (("cot_rel_error",) if self.full else ()):
             d.pop(k)
         d["vx_cells"], d["wz_cells"] = list(self.vx_cells), list(self.wz_cells)
         return d
@@ -267,7 +270,14 @@ class CellScheduler:
         if decision is None:
             c.wanted = min(max(c.wanted, n) + self.settings.chunk, self.test.max_episodes)
             return []
-        result = cell_result(self.designs[d], cell, [c.records[e] for e in range(decision.episodes)],
+        used = decision.episodes
+        if decision.feasible and cell[0] != 0 and self.test.early and self.settings.cot_rel_error > 0:
+            cots = [c.records[e]["cot"] if not c.records[e]["fell"] else math.nan for e in range(n)]
+            used = cot_precise_at(cots, decision.episodes, self.settings.cot_rel_error, self.test.max_episodes)
+            if used is None:
+                c.wanted = min(max(c.wanted, n) + self.settings.chunk, self.test.max_episodes)
+                return []
+        result = cell_result(self.designs[d], cell, [c.records[e] for e in range(used)],
                              decision.feasible, decision.early)
         del self.open[key]
         self._order.remove(key)
@@ -277,6 +287,23 @@ class CellScheduler:
             for di, dj in _NEIGHBOURS:
                 self._open(d, (cell[0] + di, cell[1] + dj))
         return [result]
+
+
+def cot_precise_at(cots: Sequence[float], start: int, rel_error: float, max_episodes: int) -> int | None:
+    """The first episode count n >= start whose COTs (nan: fell) have a standard error of the mean at most
+    rel_error of the mean (max_episodes always is), or None if none of the len(cots) given is yet."""
+    x = np.asarray(cots, dtype=float)
+    ok = np.isfinite(x)
+    v = np.where(ok, x, 0.0)
+    m = np.cumsum(ok)
+    s1, s2 = np.cumsum(v), np.cumsum(v * v)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = s1 / m
+        var = np.maximum(s2 - m * mean ** 2, 0.0) / (m - 1)
+        precise = (m >= 2) & (np.sqrt(var / m) <= rel_error * np.abs(mean))
+    n = np.arange(1, x.size + 1)
+    hit = np.flatnonzero((precise | (n >= max_episodes)) & (n >= start))
+    return int(hit[0]) + 1 if hit.size else None
 
 
 def cell_result(design: tuple, cell: tuple[int, int], records: Sequence[dict], feasible: bool,

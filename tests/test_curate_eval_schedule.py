@@ -113,3 +113,38 @@ def test_episode_seeds_depend_on_their_key_only():
 def test_bad_settings_name_the_field(kw, field):
     with pytest.raises(InputError, match=field):
         EvalSettings(**kw)
+
+
+def test_cot_precision_rule():
+    from curate.evaluate import cot_precise_at
+
+    rng = np.random.default_rng(0)
+    cots = 1.0 + 0.15 * rng.standard_normal(100)
+    n = cot_precise_at(cots, 8, 0.02, 100)
+    assert n is not None and 8 <= n <= 100
+    x = cots[:n]
+    assert x.std(ddof=1) / np.sqrt(n) <= 0.02 * x.mean()
+    assert cot_precise_at(cots[: n - 1], 8, 0.02, 100) is None or cot_precise_at(cots[: n - 1], 8, 0.02, 100) < n
+    assert cot_precise_at(cots, n + 3, 0.02, 100) >= n + 3  # never before the test's own stop
+    assert cot_precise_at([np.nan] * 100, 8, 0.02, 100) == 100  # every episode fell: stop at the most
+    assert cot_precise_at([1.0, 1.0], 1, 0.02, 100) == 2  # needs two COTs for a spread
+
+
+def test_feasible_moving_cells_run_on_for_a_precise_cot():
+    def noisy(s):
+        v = values(s)
+        v["cot"] = 1.0 + 2.5 * (s - 1.8)  # a spread of about 30 %
+        return v
+
+    for rel, more in ((0.0, False), (0.01, True)):
+        settings = EvalSettings(cot_rel_error=rel)
+        sched = CellScheduler(DESIGNS[:1], settings, settings.test())
+        while not sched.finished:
+            for d, cell, k in [w for w in (sched.next_work() for _ in range(16)) if w is not None]:
+                sched.record(d, cell, k, noisy(score(d, cell, k)))
+        moving = [r.episodes for (i, j), r in sched.decided[0].items() if r.feasible and i != 0]
+        standing = [r.episodes for (i, j), r in sched.decided[0].items() if r.feasible and i == 0]
+        if more:
+            assert min(moving) > max(standing)
+        else:
+            assert max(moving) <= 20
