@@ -9,24 +9,27 @@ import sys
 
 from laminate.errors import InputError
 
-DESIGN_FIELDS = ("travel_offset", "travel_length", "input_range", "parallel_stiffness", "series_stiffness")
+def _design(args) -> list[float]:
+    """The five design values the leg options name (the same options, checks and messages as every
+    leg-taking command: laminate.resolve). Nothing is solved: the runtime needs only the design vector."""
+    from laminate.resolve import leg_request
+
+    return [float(x) for x in leg_request(args).design.as_array()]
 
 
-def _design(values) -> list[float]:
-    if len(values) != 5:
-        raise InputError(f"DESIGN: expected 5 values ({', '.join(DESIGN_FIELDS)}), got {len(values)}")
-    out = []
-    for name, v in zip(DESIGN_FIELDS, values):
-        try:
-            x = float(v)
-        except ValueError:
-            raise InputError(f"DESIGN {name}: expected a number, got {v!r}") from None
-        if not math.isfinite(x):
-            raise InputError(f"DESIGN {name}: must be finite, got {v!r}")
-        out.append(x)
-    if not 0.0 < out[2] < 3.0:
-        raise InputError(f"DESIGN input_range: must be in (0, 3) rad, got {out[2]}")
-    return out
+def _leg(args, contract: dict | None = None):
+    """The solved leg the leg options name (laminate.resolve; exit 1 when no valid leg exists). With a
+    policy's contract, a design it was trained on takes the shape listed there."""
+    from laminate.resolve import leg_request, resolve_leg
+
+    from .virtual import contract_leg
+
+    req = leg_request(args)
+    if contract is not None and req.shape is None and not req.where:
+        leg = contract_leg(req.design, contract)
+        if leg is not None:
+            return leg
+    return resolve_leg(args).leg
 
 
 def _calibration(path):
@@ -42,6 +45,7 @@ def _port_args(p, required=True):
 
 def register(sub) -> None:
     from laminate.cli import add_group
+    from laminate.resolve import add_leg_arguments
 
     rs = add_group(sub, "robot", help="run a policy on the robot (or the virtual robot): scan, run, replay, "
                                       "virtual, calibrate")
@@ -54,7 +58,7 @@ def register(sub) -> None:
     p = rs.add_parser("run", help="run a policy at 100 Hz with soft start, safety stops and a tick log")
     _port_args(p)
     p.add_argument("--policy", required=True, metavar="POLICY", help="exported policy folder or 'shipped'")
-    p.add_argument("design", nargs="+", metavar="DESIGN", help="the leg's 5 design values: " + " ".join(DESIGN_FIELDS))
+    add_leg_arguments(p)
     p.add_argument("--vx", type=float, default=None, help="forward velocity command (m/s)")
     p.add_argument("--wz", type=float, default=None, help="yaw rate command (rad/s)")
     p.add_argument("--teleop", action="store_true", help="command from the keyboard (or a gamepad with pygame)")
@@ -79,7 +83,7 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_replay)
 
     p = rs.add_parser("virtual", help="a virtual robot on a pseudo-terminal (Protocol 2.0 over MuJoCo, real time)")
-    p.add_argument("design", nargs="+", metavar="DESIGN", help="the leg's 5 design values")
+    add_leg_arguments(p)
     p.add_argument("--link", required=True, metavar="PATH", help="where to link the pseudo-terminal's device")
     p.add_argument("--policy", default=None, metavar="POLICY", help="take the leg shape from this policy's contract")
     p.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds")
@@ -93,7 +97,7 @@ def register(sub) -> None:
 
     p = rs.add_parser("calibrate", help="record the standing pose: hold the robot standing, torque off")
     _port_args(p)
-    p.add_argument("design", nargs="+", metavar="DESIGN", help="the leg's 5 design values (its standing pose)")
+    add_leg_arguments(p)  # the leg whose standing pose is recorded
     p.add_argument("--out", required=True, metavar="FILE", help="calibration JSON to write")
     p.add_argument("--signs", type=int, nargs=8, default=None, metavar="S", help="8 joint signs (1 or -1)")
     p.set_defaults(func=cmd_calibrate)
@@ -138,7 +142,7 @@ def cmd_calibrate(args) -> int:
 
     from .bus import DEFAULT_SIGNS, BusError, Calibration
 
-    design = _design(args.design)
+    design = _design(args)
     bus = _open_bus(args)
     try:
         bus.require_all()
@@ -164,7 +168,7 @@ def cmd_run(args) -> int:
     from .safety import SafetyConfig
     from .teleop import FixedCommand, Keyboard, interactive, teleop_source
 
-    design = _design(args.design)
+    design = _design(args)
     if args.teleop and (args.vx is not None or args.wz is not None):
         raise InputError("--teleop: give either --teleop or --vx/--wz, not both")
     folder = policy_folder(args.policy)
@@ -236,9 +240,8 @@ def cmd_replay(args) -> int:
 
 
 def cmd_virtual(args) -> int:
-    from .virtual import VirtualOptions, VirtualRobot, leg_for_design, serve, virtual_model
+    from .virtual import VirtualOptions, VirtualRobot, serve, virtual_model
 
-    design = _design(args.design)
     options = VirtualOptions(battery_v=args.battery_v, temperature_c=args.temperature_c,
                              missing_ids=tuple(args.missing), start_roll_rad=math.radians(args.start_roll_deg),
                              imu_fault=args.imu_fault)
@@ -252,7 +255,7 @@ def cmd_virtual(args) -> int:
     if args.policy is not None:
         from .loop import load_contract, policy_folder
         contract = load_contract(policy_folder(args.policy))
-    robot = VirtualRobot(virtual_model(leg_for_design(design, contract)), options)
+    robot = VirtualRobot(virtual_model(_leg(args, contract)), options)
     stats = serve(robot, args.link, duration_s=args.duration)
     summary = {k: v for k, v in stats.__dict__.items()}
     summary["sim_time_s"] = float(robot.data.time)

@@ -15,13 +15,15 @@ from pathlib import Path
 
 def register_analysis(rs) -> None:
     """Add `trials` and `analyse` to the `legs robot` group."""
-    from .commands import DESIGN_FIELDS, _port_args
+    from laminate.resolve import add_leg_arguments
+
+    from .commands import _port_args
 
     p = rs.add_parser("trials", help="the paper's trial protocol: a grid of commands, 2 s trials from standing, "
                                      "one log each")
     _port_args(p)
     p.add_argument("--policy", required=True, metavar="POLICY", help="exported policy folder or 'shipped'")
-    p.add_argument("design", nargs="+", metavar="DESIGN", help="the leg's 5 design values: " + " ".join(DESIGN_FIELDS))
+    add_leg_arguments(p)
     p.add_argument("--out", required=True, metavar="DIR", help="folder for trials.json and one log per trial "
                                                                 "(run again to continue)")
     p.add_argument("--vx", default="-0.8:0.8:0.2", metavar="SPEC", help="v_x commands: A:B:STEP or a,b,c "
@@ -84,7 +86,7 @@ def cmd_trials(args) -> int:
     from .teleop import FixedCommand, Keyboard, interactive
     from .trials import TrialPlan, frange, open_session, prompt_pause, run_session, timed_pause
 
-    design = _design(args.design)
+    design = _design(args)
     plan = TrialPlan(vx_mps=frange(args.vx, "--vx"), wz_radps=frange(args.wz, "--wz"), repeats=args.repeats,
                      duration_s=args.duration)
     if args.mass_kg is not None and not (math.isfinite(args.mass_kg) and args.mass_kg > 0):

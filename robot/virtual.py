@@ -395,26 +395,34 @@ class VirtualRobot:
         return []
 
 
-def leg_for_design(values, contract: dict | None = None):
-    """The laminate Leg of five design values: the shape a policy's contract lists for it, else the
-    shipped space's, else one solved by the leg optimiser."""
-    from laminate.design import Design, Shape, find_record, paper_design_space
+def contract_leg(design, contract: dict):
+    """The leg of `design` with the shape a policy's contract lists for it (its training set), or None."""
+    from laminate.design import Shape
     from laminate.leg import evaluate
-    from laminate.optimise import solve
 
-    vec = np.asarray(values, dtype=float)
-    design = Design.from_sequence(list(vec))
+    vec = np.asarray(design.as_array(), dtype=float)
     d = (contract or {}).get("design", {})
     for v, s in zip(d.get("set", []), d.get("shapes", []) or []):
         if np.allclose(v, vec, atol=1e-9):
             return evaluate(design, Shape.from_sequence(list(s)))
-    known = find_record(paper_design_space(), vec)
-    if known is not None:
-        return evaluate(design, known.shape)
-    result = solve(design, seed=0)
-    if not result.valid:
-        raise InputError("design: the optimiser found no valid leg shape for these design values")
-    return result.leg
+    return None
+
+
+def leg_for_design(values, contract: dict | None = None):
+    """The laminate Leg of five design values: the shape a policy's contract lists for it, else the one
+    the shared leg resolver gives (the shipped space's stored shape, else a warm-started solve)."""
+    from laminate.design import Design
+    from laminate.errors import NoValidLeg
+    from laminate.resolve import solve_leg
+
+    design = Design.from_sequence(list(np.asarray(values, dtype=float)))
+    leg = contract_leg(design, contract) if contract else None
+    if leg is not None:
+        return leg
+    res = solve_leg(design)
+    if not res.valid:
+        raise NoValidLeg(res.report)
+    return res.leg
 
 
 def virtual_model(leg):

@@ -143,6 +143,7 @@ LEG_COMMANDS = {
     "sim view": lambda tp: (["sim", "view"], ["--seconds", "0.01"]),
     "sim video": lambda tp: (["sim", "video"], ["--out", str(tp / "o.mp4"), "--seconds", "0.1"]),
     "play": lambda tp: (["play", "shipped"], ["--video", str(tp / "o.mp4"), "--duration", "0.1"]),
+    "robot virtual": lambda tp: (["robot", "virtual"], ["--link", str(tp / "o.link"), "--duration", "0.1"]),
 }
 
 BAD = {

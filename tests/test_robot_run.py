@@ -133,7 +133,7 @@ def test_bad_input_is_one_line(tmp_path):
              str(tmp_path / "x.jsonl"), "--vx", "0.2")
     assert r.returncode == 2 and "does not exist" in r.stderr and "Traceback" not in r.stderr
     r = legs("robot", "run", "--port", "x", "--policy", "shipped", "0.08", "0.06", "--log", "x.jsonl")
-    assert r.returncode == 2 and "expected 5 values" in r.stderr
+    assert r.returncode == 2 and "expected 5 numbers" in r.stderr
     r = legs("robot", "replay", str(tmp_path / "missing.jsonl"))
     assert r.returncode == 2 and "cannot read" in r.stderr
 
