@@ -14,7 +14,8 @@ the env's `episode_planner` hook, and the policy runs on the whole batch at once
 randomisation, command and noise come from a seed of (seed, design, cell, episode index) alone,
 and a cell is decided from its first episodes in index order, so results do not depend on the
 batch size, the worker count, the order episodes finish in, or Ray. Early stopping
-(curate.sequential) decides most cells well before the full mode's 100 episodes. Decided cells
+(curate.sequential) decides most cells well before the full mode's 100 episodes (a feasible cell
+with v_x != 0 runs on until its mean COT is precise to `cot_rel_error`). Decided cells
 are appended to a journal (fsync'd) as they come; `resume=True` starts from the journal and ends
 with the same `eval_cells.csv`.
 """
