@@ -32,6 +32,33 @@ def _leg(args, contract: dict | None = None):
     return resolve_leg(args).leg
 
 
+def safety_arguments(p) -> None:
+    """The safety and timing options of every command that runs a policy on the robot."""
+    p.add_argument("--soft-start", type=float, default=2.0, metavar="S", help="ramp to standing (default 2 s)")
+    p.add_argument("--tilt-limit", type=float, default=45.0, metavar="DEG", help="stop beyond this tilt (default 45)")
+    p.add_argument("--min-voltage", type=float, default=9.9, metavar="V", help="stop below this battery voltage")
+    p.add_argument("--max-temperature", type=float, default=70.0, metavar="C", help="stop above this servo temperature")
+    p.add_argument("--watchdog", type=float, default=0.1, metavar="S", help="servo bus watchdog (default 0.1 s)")
+    p.add_argument("--max-missed-reads", type=int, default=3, metavar="N",
+                   help="stop after N missed reads in a row (default 3; the ones before hold the last goals)")
+    p.add_argument("--sensor-delay", type=float, default=None, metavar="S",
+                   help="extra delay of the sensed terms (default: the contract's robot.sensor_delay_s, 0)")
+
+
+def run_config(args, contract: dict, duration_s):
+    """The loop's RunConfig from the safety options and the policy's contract."""
+    from .loop import RunConfig
+    from .safety import SafetyConfig
+
+    delay = args.sensor_delay
+    if delay is None:
+        delay = float(contract.get("conventions", {}).get("robot", {}).get("sensor_delay_s", 0.0))
+    return RunConfig(duration_s=duration_s, watchdog_s=args.watchdog, sensor_delay_s=delay,
+                     safety=SafetyConfig(soft_start_s=args.soft_start, tilt_limit_rad=math.radians(args.tilt_limit),
+                                         min_voltage_v=args.min_voltage, max_temperature_c=args.max_temperature,
+                                         max_missed_reads=args.max_missed_reads))
+
+
 def _calibration(path):
     from .bus import Calibration
     return Calibration() if path is None else Calibration.load(path)
@@ -64,15 +91,7 @@ def register(sub) -> None:
     p.add_argument("--teleop", action="store_true", help="command from the keyboard (or a gamepad with pygame)")
     p.add_argument("--log", required=True, metavar="FILE", help="tick log to write (JSON Lines)")
     p.add_argument("--duration", type=float, default=None, metavar="S", help="seconds of policy (default: until stopped)")
-    p.add_argument("--soft-start", type=float, default=2.0, metavar="S", help="ramp to standing (default 2 s)")
-    p.add_argument("--tilt-limit", type=float, default=45.0, metavar="DEG", help="stop beyond this tilt (default 45)")
-    p.add_argument("--min-voltage", type=float, default=9.9, metavar="V", help="stop below this battery voltage")
-    p.add_argument("--max-temperature", type=float, default=70.0, metavar="C", help="stop above this servo temperature")
-    p.add_argument("--watchdog", type=float, default=0.1, metavar="S", help="servo bus watchdog (default 0.1 s)")
-    p.add_argument("--max-missed-reads", type=int, default=3, metavar="N",
-                   help="stop after N missed reads in a row (default 3; the ones before hold the last goals)")
-    p.add_argument("--sensor-delay", type=float, default=None, metavar="S",
-                   help="extra delay of the sensed terms (default: the contract's robot.sensor_delay_s, 0)")
+    safety_arguments(p)
     p.add_argument("--no-fast-sync-read", action="store_true", help="use plain sync read only")
     p.set_defaults(func=cmd_run)
 
@@ -164,8 +183,7 @@ def cmd_calibrate(args) -> int:
 def cmd_run(args) -> int:
     from .bus import BusError, ServoSetup
     from .log import TickLog
-    from .loop import OnnxPolicy, RunConfig, load_contract, policy_folder, run
-    from .safety import SafetyConfig
+    from .loop import OnnxPolicy, load_contract, policy_folder, run
     from .teleop import FixedCommand, Keyboard, interactive, teleop_source
 
     design = _design(args)
@@ -173,13 +191,8 @@ def cmd_run(args) -> int:
         raise InputError("--teleop: give either --teleop or --vx/--wz, not both")
     folder = policy_folder(args.policy)
     contract = load_contract(folder)
-    delay = args.sensor_delay
-    if delay is None:
-        delay = float(contract.get("conventions", {}).get("robot", {}).get("sensor_delay_s", 0.0))
-    config = RunConfig(duration_s=args.duration, watchdog_s=args.watchdog, sensor_delay_s=delay,
-                       safety=SafetyConfig(soft_start_s=args.soft_start, tilt_limit_rad=math.radians(args.tilt_limit),
-                                           min_voltage_v=args.min_voltage, max_temperature_c=args.max_temperature,
-                                           max_missed_reads=args.max_missed_reads))
+    config = run_config(args, contract, args.duration)
+    delay = config.sensor_delay_s
     setup = ServoSetup(knee_range_rad=design[2], watchdog_s=args.watchdog)
     policy = OnnxPolicy(folder, contract)
     bus = _open_bus(args, fast=not args.no_fast_sync_read)

@@ -17,7 +17,7 @@ def register_analysis(rs) -> None:
     """Add `trials` and `analyse` to the `legs robot` group."""
     from laminate.resolve import add_leg_arguments
 
-    from .commands import _port_args
+    from .commands import _port_args, safety_arguments
 
     p = rs.add_parser("trials", help="the paper's trial protocol: a grid of commands, 2 s trials from standing, "
                                      "one log each")
@@ -35,14 +35,7 @@ def register_analysis(rs) -> None:
                    help="unattended: wait S seconds between trials instead of asking")
     p.add_argument("--mass-kg", type=float, default=None, help="the robot's weighed mass, kept for the COT")
     p.add_argument("--label", default="", help="a name for the design in tables and figures (e.g. d_vx)")
-    p.add_argument("--soft-start", type=float, default=2.0, metavar="S", help="ramp to standing (default 2 s)")
-    p.add_argument("--tilt-limit", type=float, default=45.0, metavar="DEG", help="stop beyond this tilt (default 45)")
-    p.add_argument("--min-voltage", type=float, default=9.9, metavar="V", help="stop below this battery voltage")
-    p.add_argument("--watchdog", type=float, default=0.1, metavar="S", help="servo bus watchdog (default 0.1 s)")
-    p.add_argument("--max-missed-reads", type=int, default=3, metavar="N",
-                   help="stop after N missed reads in a row (default 3)")
-    p.add_argument("--sensor-delay", type=float, default=None, metavar="S",
-                   help="extra delay of the sensed terms (default: the contract's)")
+    safety_arguments(p)
     p.set_defaults(func=cmd_trials)
 
     p = rs.add_parser("analyse", help="Table 5 and Fig. 9 from trial logs and motion capture (Motive CSV)")
@@ -79,10 +72,9 @@ def cmd_trials(args) -> int:
     from laminate.errors import InputError
 
     from .bus import BusError, ServoSetup
-    from .commands import _design, _open_bus
+    from .commands import _design, _open_bus, run_config
     from .log import TickLog
-    from .loop import OnnxPolicy, RunConfig, load_contract, policy_folder, run
-    from .safety import SafetyConfig
+    from .loop import OnnxPolicy, load_contract, policy_folder, run
     from .teleop import FixedCommand, Keyboard, interactive
     from .trials import TrialPlan, frange, open_session, prompt_pause, run_session, timed_pause
 
@@ -94,12 +86,8 @@ def cmd_trials(args) -> int:
     pause = timed_pause(args.pause, say=_say) if args.pause is not None else prompt_pause()
     folder = policy_folder(args.policy)
     contract = load_contract(folder)
-    delay = args.sensor_delay
-    if delay is None:
-        delay = float(contract.get("conventions", {}).get("robot", {}).get("sensor_delay_s", 0.0))
-    config = RunConfig(duration_s=plan.duration_s, watchdog_s=args.watchdog, sensor_delay_s=delay,
-                       safety=SafetyConfig(soft_start_s=args.soft_start, tilt_limit_rad=math.radians(args.tilt_limit),
-                                           min_voltage_v=args.min_voltage, max_missed_reads=args.max_missed_reads))
+    config = run_config(args, contract, plan.duration_s)
+    delay = config.sensor_delay_s
     setup = ServoSetup(knee_range_rad=design[2], watchdog_s=args.watchdog)
     manifest = open_session(args.out, design, str(folder), plan, args.mass_kg, args.label)
     policy = OnnxPolicy(folder, contract)
