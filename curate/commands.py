@@ -13,6 +13,14 @@ def register(sub) -> None:
     _register_pipeline(sub)
 
 
+def _cell_arguments(p) -> None:
+    """The command grid options of `legs eval` and `legs pipeline`."""
+    p.add_argument("--vx-cells", type=int, nargs=2, default=(-4, 4), metavar=("MIN", "MAX"),
+                   help="range of the v_x cell index i (default -4 4)")
+    p.add_argument("--wz-cells", type=int, nargs=2, default=(-2, 2), metavar=("MIN", "MAX"),
+                   help="range of the w_z cell index j (default -2 2)")
+
+
 # --- legs eval (evaluation of every design: curate/evaluate.py) -------------------------------
 
 def _register_eval(sub) -> None:
@@ -33,10 +41,7 @@ def _register_eval(sub) -> None:
     p.add_argument("--alpha", type=float, default=0.05, help="error probability per side of the early stop (0.05)")
     p.add_argument("--cot-error", type=float, default=0.02, metavar="R",
                    help="early stopping: feasible moving cells run on until their COT's standard error is R of it")
-    p.add_argument("--vx-cells", type=int, nargs=2, default=(-4, 4), metavar=("MIN", "MAX"),
-                   help="range of the v_x cell index i (default -4 4)")
-    p.add_argument("--wz-cells", type=int, nargs=2, default=(-2, 2), metavar=("MIN", "MAX"),
-                   help="range of the w_z cell index j (default -2 2)")
+    _cell_arguments(p)
     p.add_argument("--envs", type=int, default=128, metavar="N", help="batched environments (shared by the workers)")
     p.add_argument("--workers", type=int, default=1, metavar="N", help="worker processes, designs spread over them")
     p.add_argument("--ray", default=None, metavar="ADDRESS", help="spread designs over Ray: 'local' or a cluster address")
@@ -131,10 +136,7 @@ def _register_pipeline(sub) -> None:
                    help="exported policy folder, checkpoint / run folder, or 'shipped' (default)")
     p.add_argument("--full", action="store_true", help="evaluate every cell with all --episodes (no early stopping)")
     p.add_argument("--episodes", type=int, default=100, metavar="N", help="episodes per cell, at most (<= 100)")
-    p.add_argument("--vx-cells", type=int, nargs=2, default=(-4, 4), metavar=("MIN", "MAX"),
-                   help="range of the v_x cell index i (default -4 4)")
-    p.add_argument("--wz-cells", type=int, nargs=2, default=(-2, 2), metavar=("MIN", "MAX"),
-                   help="range of the w_z cell index j (default -2 2)")
+    _cell_arguments(p)
     p.add_argument("--workers", type=int, default=1, metavar="N", help="evaluation worker processes")
     p.add_argument("--ray", default=None, metavar="ADDRESS", help="spread the evaluation over Ray: 'local' or an address")
     p.add_argument("--resume", action="store_true", help="continue a killed run's evaluation")
