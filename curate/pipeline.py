@@ -33,7 +33,7 @@ STAMPS = ".pipeline"
 STAGES = ("designs", "eval", "curate", "index")
 # The default design set: legs spread over the shipped space, sized so the whole pipeline takes about
 # five minutes on a 2-core machine with the shipped policy (evaluation dominates).
-DEFAULT_DESIGNS = "space:6"
+DEFAULT_DESIGNS = "space:10"
 
 
 @dataclass(frozen=True)
