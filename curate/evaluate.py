@@ -176,6 +176,20 @@ def design_pairs(spec: str) -> list[tuple[tuple, tuple]]:
     return unique
 
 
+def source_fingerprint(packages: Sequence[str]) -> str:
+    """sha256 of the source and data files of `packages`: what the simulated robot is made from, so a
+    journal of one version of the leg model and MuJoCo robot is never continued by another."""
+    import importlib.util
+
+    h = hashlib.sha256()
+    for name in packages:
+        spec = importlib.util.find_spec(name)
+        root = Path(next(iter(spec.submodule_search_locations)))
+        for path in sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts):
+            h.update(str(path.relative_to(root.parent)).encode() + b"\0" + path.read_bytes())
+    return h.hexdigest()
+
+
 def episode_seeds(seed: int, design: Sequence[float], cell: tuple[int, int], episodes: np.ndarray) -> np.ndarray:
     """(k, 2) uint64 seeds (env streams, command) of episodes of (design, cell): from these values alone."""
     ints = [int(round(float(v) * 1e9)) for v in design]
@@ -562,7 +576,9 @@ def evaluate(pairs: Sequence[tuple], policy: Policy, out_dir: str | Path, settin
     out = ensure_writable_dir(out_dir)
     designs = [p[0] for p in pairs]
     header = {"result": settings.result_key(), "policy_sha256": policy.sha256,
-              "designs_sha256": hashlib.sha256(json.dumps(designs).encode()).hexdigest()}
+              "designs_sha256": hashlib.sha256(json.dumps(designs).encode()).hexdigest(),
+              "legs_sha256": hashlib.sha256(json.dumps(pairs).encode()).hexdigest(),
+              "model_sha256": source_fingerprint(("laminate", "simulate"))}
     journal = CellJournal(out / JOURNAL, header, resume)
     from_journal = len(journal.cells)
     done: dict = {}

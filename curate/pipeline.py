@@ -174,8 +174,10 @@ def _eval_stage(out: Path, opts: PipelineOptions, policy_ref: dict, say) -> Stag
         return policy_ref["policy"]
 
     def key():
+        from .evaluate import source_fingerprint
+
         return {"designs": file_sha256(out / "designs.csv"), "policy": policy().sha256,
-                "settings": _eval_settings(opts).result_key()}
+                "settings": _eval_settings(opts).result_key(), "model": source_fingerprint(("laminate", "simulate"))}
 
     def run():
         from .evaluate import JOURNAL, design_pairs, evaluate
@@ -203,7 +205,10 @@ def _curate_stage(out: Path, opts: PipelineOptions, say) -> Stage:
         files.append("standouts/fab.json")
 
     def key():
-        return {"cells": file_sha256(cells), "fab": opts.fab, "select": [str(s) for s in opts.select]}
+        from .evaluate import source_fingerprint
+
+        return {"cells": file_sha256(cells), "fab": opts.fab, "select": [str(s) for s in opts.select],
+                "code": source_fingerprint(("laminate", "fabrication", "simulate", "curate"))}
 
     def run():
         from .curation import CurateOptions, curate
