@@ -576,8 +576,7 @@ def evaluate(pairs: Sequence[tuple], policy: Policy, out_dir: str | Path, settin
     out = ensure_writable_dir(out_dir)
     designs = [p[0] for p in pairs]
     header = {"result": settings.result_key(), "policy_sha256": policy.sha256,
-              "designs_sha256": hashlib.sha256(json.dumps(designs).encode()).hexdigest(),
-              "legs_sha256": hashlib.sha256(json.dumps(pairs).encode()).hexdigest(),
+              "legs_sha256": hashlib.sha256(json.dumps(pairs).encode()).hexdigest(),  # designs and shapes
               "model_sha256": source_fingerprint(("laminate", "simulate"))}
     journal = CellJournal(out / JOURNAL, header, resume)
     from_journal = len(journal.cells)

@@ -22,7 +22,7 @@ import json
 import re
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -51,7 +51,7 @@ class PipelineOptions:
     wz_cells: tuple[int, int] = (-2, 2)
     resume: bool = False
     fab: bool = True
-    select: tuple = field(default_factory=tuple)
+    select: tuple = ()
 
 
 def file_sha256(path: Path) -> str:
@@ -139,18 +139,13 @@ def _designs_stage(out: Path, opts: PipelineOptions) -> Stage:
         return {"spec": spec, "file": file_sha256(src) if src.is_file() else None}
 
     def run():
-        from laminate.design import LegRecord, format_csv
-        from simulate.designs import DesignSet
+        from laminate.design import Design, LegRecord, Shape, format_csv
 
-        ds = DesignSet.from_spec(opts.designs)
-        records, seen = [], set()
-        for leg in ds.legs:
-            d = tuple(leg.design.as_array().tolist())
-            if d not in seen:
-                seen.add(d)
-                records.append(LegRecord(leg.design, leg.shape, float(leg.link_length_cost)))
-        atomic_write(path, format_csv(records))
-        return {"designs": len(records)}
+        from .evaluate import design_pairs
+
+        pairs = design_pairs(opts.designs)  # every leg checked valid, each design once
+        atomic_write(path, format_csv([LegRecord(Design(*d), Shape(*x)) for d, x in pairs]))
+        return {"designs": len(pairs)}
 
     return Stage("designs", key, lambda: [path], run)
 
@@ -162,21 +157,14 @@ def _eval_settings(opts: PipelineOptions):
                         full=opts.full, seed=opts.seed)
 
 
-def _eval_stage(out: Path, opts: PipelineOptions, policy_ref: dict, say) -> Stage:
+def _eval_stage(out: Path, opts: PipelineOptions, policy, say) -> Stage:
     folder = out / "eval"
     cells, summary = folder / "eval_cells.csv", folder / "summary.json"
-
-    def policy():
-        if "policy" not in policy_ref:
-            from .evaluate import load_policy
-
-            policy_ref["policy"] = load_policy(opts.policy)
-        return policy_ref["policy"]
 
     def key():
         from .evaluate import source_fingerprint
 
-        return {"designs": file_sha256(out / "designs.csv"), "policy": policy().sha256,
+        return {"designs": file_sha256(out / "designs.csv"), "policy": policy.sha256,
                 "settings": _eval_settings(opts).result_key(), "model": source_fingerprint(("laminate", "simulate"))}
 
     def run():
@@ -189,7 +177,7 @@ def _eval_stage(out: Path, opts: PipelineOptions, policy_ref: dict, say) -> Stag
                              "continue it, or pick another --out")
         if resume:
             say(f"pipeline: continuing the evaluation in {folder} from its journal")
-        result = evaluate(design_pairs(str(out / "designs.csv")), policy(), folder, _eval_settings(opts),
+        result = evaluate(design_pairs(str(out / "designs.csv")), policy, folder, _eval_settings(opts),
                           workers=opts.workers, ray_address=opts.ray, resume=resume)
         journal.rename(folder / "eval_journal.done.jsonl")  # finished: a later run starts this stage afresh
         return {"cells": len(result.cells), "designs": len(result.designs), "from_journal": result.from_journal,
@@ -309,9 +297,9 @@ def run_pipeline(out_dir: str | Path, opts: PipelineOptions = PipelineOptions(),
     _eval_settings(opts)  # bad cell ranges or episode counts fail before anything runs
     from .evaluate import load_policy
 
-    policy_ref: dict = {"policy": load_policy(opts.policy)}
+    policy = load_policy(opts.policy)
     out = ensure_writable_dir(out_dir)
-    stages = [_designs_stage(out, opts), _eval_stage(out, opts, policy_ref, say), _curate_stage(out, opts, say),
+    stages = [_designs_stage(out, opts), _eval_stage(out, opts, policy, say), _curate_stage(out, opts, say),
               _index_stage(out, opts)]
     return Pipeline(out, say).run(stages)
 
