@@ -408,23 +408,6 @@ def contract_leg(design, contract: dict):
     return None
 
 
-def leg_for_design(values, contract: dict | None = None):
-    """The laminate Leg of five design values: the shape a policy's contract lists for it, else the one
-    the shared leg resolver gives (the shipped space's stored shape, else a warm-started solve)."""
-    from laminate.design import Design
-    from laminate.errors import NoValidLeg
-    from laminate.resolve import solve_leg
-
-    design = Design.from_sequence(list(np.asarray(values, dtype=float)))
-    leg = contract_leg(design, contract) if contract else None
-    if leg is not None:
-        return leg
-    res = solve_leg(design)
-    if not res.valid:
-        raise NoValidLeg(res.report)
-    return res.leg
-
-
 def virtual_model(leg):
     """The MuJoCo model the virtual robot simulates: the design's robot on a flat floor."""
     from simulate.model import RobotConfig, compile_robot

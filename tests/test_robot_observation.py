@@ -6,12 +6,14 @@ import time
 import numpy as np
 import pytest
 
+from laminate.design import Design
+from laminate.resolve import solve_leg
 from learn.export import SHIPPED_DIR
 from learn.runner import ContractPolicyRunner
 from robot.bus import Bus, Calibration, ServoSetup
 from robot.control_table import CENTRE_TICKS
 from robot.loop import load_contract
-from robot.virtual import MOUNT_OFFSET_TICKS, VirtualRobot, leg_for_design, serve, virtual_model
+from robot.virtual import MOUNT_OFFSET_TICKS, VirtualRobot, serve, virtual_model
 from simulate.observation import ContractObservation, gravity_direction
 
 from robot_helpers import patient_sdk  # noqa: F401 (autouse fixture)
@@ -21,7 +23,7 @@ DESIGN = [0.08, 0.06, 1.2, 0.0, 1.2]
 
 @pytest.fixture(scope="module")
 def paused_robot(tmp_path_factory):
-    robot = VirtualRobot(virtual_model(leg_for_design(DESIGN)))
+    robot = VirtualRobot(virtual_model(solve_leg(Design(*DESIGN)).leg))  # the shipped space's stored shape
     robot.paused = True
     link = tmp_path_factory.mktemp("obs") / "tty"
     stop = []
