@@ -36,7 +36,7 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from laminate.errors import InputError
-from laminate.fileio import atomic_write, ensure_writable_dir
+from laminate.fileio import atomic_write, ensure_writable_dir, read_journal
 
 from .cells import VX_STEP_MPS, WZ_STEP_RADPS, CellResult, write_cells
 from .sequential import SequentialTest, decide, tracking_threshold
@@ -478,16 +478,7 @@ class CellJournal:
         if path.exists() and not resume:
             raise InputError(f"--out: {path.parent} already holds an evaluation ({path.name}); add --resume to "
                              "continue it or pick a new folder")
-        lines = path.read_bytes().splitlines(keepends=True) if path.exists() else []
-        good, entries = 0, []
-        for line in lines:
-            try:
-                if not line.endswith(b"\n"):
-                    raise ValueError
-                entries.append(json.loads(line))
-            except ValueError:
-                break
-            good += len(line)
+        entries, good = read_journal(path)
         if entries and entries[0].get("kind") == "header":
             if entries[0]["settings"] != json.loads(json.dumps(header)):
                 raise InputError(f"--resume: {path.parent} was evaluated with other settings, policy or designs "

@@ -72,7 +72,7 @@ def read_journal(path: str | Path) -> tuple[list[dict], int]:
             break
         try:
             entries.append(json.loads(line))
-        except json.JSONDecodeError:
+        except ValueError:  # not JSON, or not UTF-8: a torn or unreadable tail
             break
         good += len(line)
     return entries, good
