@@ -91,6 +91,9 @@ def _register_curate(sub) -> None:
                    help="real-robot results per command (columns travel_offset..series_stiffness, vx_cmd_mps, "
                         "wz_cmd_radps, velocity_reward, cot), or a `legs robot analyse` folder holding "
                         "real_per_command.csv; they join Fig. 9")
+    p.add_argument("--designs", metavar="CSV", default=None,
+                   help="the designs file the evaluation ran on: its shapes are used for the selected legs' "
+                        "drawings, cut files and models (default: the shipped space's, else solved)")
     p.add_argument("--json", action="store_true", help="print the run's summary as JSON on the last line")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_run_curate)
@@ -111,7 +114,7 @@ def _run_curate(args) -> int:
     if dup:
         raise InputError(f"--select: name(s) given twice: {', '.join(dup)}")
     progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
-    summary = curate(args.cells, args.out, CurateOptions(select=user, fab=args.fab, real=args.real), progress)
+    summary = curate(args.cells, args.out, CurateOptions(select=user, fab=args.fab, real=args.real, legs=args.designs), progress)
     if args.json:
         print(json.dumps(summary))
     else:

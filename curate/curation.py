@@ -51,6 +51,7 @@ class CurateOptions:
     select: tuple[UserSelection, ...] = ()
     fab: bool = False
     real: str | None = None  # a CSV of per-command real-robot results, or a folder holding REAL_FILE
+    legs: str | None = None  # the designs CSV that was evaluated: its shapes are the selected legs' shapes
 
 
 def _say(progress, text):
@@ -85,39 +86,30 @@ def step_trends(out: Path) -> dict:
 
 # -- step 4: the solved leg of every selected design -------------------------------------------------
 
-def solved_leg(design_values) -> tuple[object, str]:
-    """The leg of a design and where its shape came from: the project's leg resolver when present,
-    else the shipped space's stored shape, else a solve (seed 0)."""
-    design = Design(*design_values)
-    try:
-        from laminate.resolve import solve_leg
-    except ImportError:
-        solve_leg = None
-    if solve_leg is not None:
-        res = solve_leg(design)
-        return res.leg, res.report
-    from laminate.design import find_record, paper_design_space
+def solved_leg(design_values, known: tuple = ()) -> tuple[object, str]:
+    """The leg of a design and where its shape came from: its row of `known` (the designs file the
+    evaluation ran on, so drawings and cut files are of the leg that was simulated) when it has a
+    shape there, else the shared leg resolver (the shipped space's stored shape, else a solve)."""
+    from laminate.design import find_record
     from laminate.leg import evaluate
+    from laminate.resolve import solve_leg
 
-    rec = find_record(paper_design_space(), design.as_array())
+    design = Design(*design_values)
+    rec = find_record(known, design.as_array()) if known else None
     if rec is not None and rec.shape is not None:
-        leg = evaluate(design, rec.shape)
-        if leg.valid:
-            return leg, "stored shape of the shipped space"
-    from laminate.optimise import solve
-
-    res = solve(design, seed=0)
-    return res.leg, "solved (seed 0)" + ("" if res.valid else ", no valid shape found")
+        return evaluate(design, rec.shape), "shape of the evaluated designs file"
+    res = solve_leg(design)
+    return res.leg, res.report
 
 
-def step_legs(out: Path, progress=None) -> dict:
+def step_legs(out: Path, progress=None, known: tuple = ()) -> dict:
     sel = selected(read_selection(out / "selection.json"))
     cache: dict[tuple, tuple] = {}
     records, info = [], {}
     for name, entry in sel.items():
         key = tuple(entry["design"])
         if key not in cache:
-            cache[key] = solved_leg(key)
+            cache[key] = solved_leg(key, known)
             _say(progress, f"  leg {name}: {cache[key][1]}")
         leg, source = cache[key]
         records.append(LegRecord(leg.design, leg.shape, leg.link_length_cost))
@@ -389,6 +381,12 @@ def curate(cells_path: str | Path, out_dir: str | Path, options: CurateOptions =
     t_start = time.perf_counter()
     cells = read_cells(cells_path)
     real = read_real(options.real) if options.real else None
+    if options.legs:
+        from laminate.resolve import read_designs
+
+        known = tuple(read_designs(options.legs))
+    else:
+        known = ()
     existed = Path(out_dir).exists()
     out = ensure_writable_dir(out_dir)
     for stale in out.glob(".curate-*"):
@@ -399,7 +397,7 @@ def curate(cells_path: str | Path, out_dir: str | Path, options: CurateOptions =
         ("metrics", lambda: step_metrics(cells, tmp)),
         ("selection", lambda: step_select(tmp, options.select)),
         ("trends", lambda: step_trends(tmp)),
-        ("legs", lambda: step_legs(tmp, progress)),
+        ("legs", lambda: step_legs(tmp, progress, known)),
         ("figures", lambda: step_figures(tmp, cells, real, progress)),
     ]
     table5 = Path(options.real) / REAL_TABLE5 if options.real and Path(options.real).is_dir() else None

@@ -195,13 +195,14 @@ def _curate_stage(out: Path, opts: PipelineOptions, say) -> Stage:
     def key():
         from .evaluate import source_fingerprint
 
-        return {"cells": file_sha256(cells), "fab": opts.fab, "select": [str(s) for s in opts.select],
+        return {"cells": file_sha256(cells), "designs": file_sha256(out / "designs.csv"), "fab": opts.fab,
+                "select": [str(s) for s in opts.select],
                 "code": source_fingerprint(("laminate", "fabrication", "simulate", "curate"))}
 
     def run():
         from .curation import CurateOptions, curate
 
-        s = curate(cells, out, CurateOptions(select=tuple(opts.select), fab=opts.fab),
+        s = curate(cells, out, CurateOptions(select=tuple(opts.select), fab=opts.fab, legs=str(out / "designs.csv")),
                    progress=lambda line: say(f"  {line}"))
         return {"designs": s["metrics"]["designs"], **({"fabricated": s["fab"]["fabricated"]} if opts.fab else {})}
 
