@@ -59,10 +59,13 @@ def _run_eval(args) -> int:
                             full=args.full, min_episodes=args.min_episodes, alpha=args.alpha, seed=args.seed,
                             cot_rel_error=args.cot_error,
                             num_envs=args.envs)
+    from laminate.fileio import hold_run_folder
+
     policy = load_policy(args.policy)
     pairs = design_pairs(args.designs)
-    result = evaluate(pairs, policy, args.out, settings, workers=args.workers, ray_address=args.ray,
-                      resume=args.resume)
+    with hold_run_folder(args.out, f"legs eval --out {args.out}" + (" --resume" if args.resume else "")):
+        result = evaluate(pairs, policy, args.out, settings, workers=args.workers, ray_address=args.ray,
+                          resume=args.resume)
     with open(f"{args.out}/summary.json") as fh:
         print(format_summary(json.load(fh)))
     print(f"legs eval: {len(result.cells)} cells of {len(result.designs)} designs -> {args.out}/eval_cells.csv"
@@ -155,7 +158,10 @@ def _run_pipeline(args) -> int:
                            episodes=args.episodes, seed=args.seed, workers=args.workers, ray=args.ray,
                            vx_cells=tuple(args.vx_cells), wz_cells=tuple(args.wz_cells),
                            resume=args.resume, fab=not args.no_fab)
-    report = run_pipeline(args.out, opts)
+    from laminate.fileio import hold_run_folder
+
+    with hold_run_folder(args.out, f"legs pipeline --out {args.out}" + (" --resume" if args.resume else "")):
+        report = run_pipeline(args.out, opts)
     ran = [k for k, v in report["stages"].items() if not v.get("skipped")]
     print(f"legs pipeline: {args.out}/index.html ({len(ran)} stage(s) run, "
           f"{len(report['stages']) - len(ran)} up to date, {report['seconds']:.0f} s)")

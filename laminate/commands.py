@@ -26,17 +26,29 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print a JSON list, one object per row")
     p.set_defaults(func=cmd_check)
 
-    p = sub.add_parser("span", help="span the design space (Algorithm 1) into DIR/designs.csv")
-    p.add_argument("--out", required=True, metavar="DIR")
+    p = sub.add_parser("span", help="span the design space (Algorithm 1) into DIR/designs.csv",
+                       description="Flood-fill the design grid from d0, optimising a leg shape for each design. "
+                                   "Writes DIR/designs.csv, the journal DIR/journal.jsonl (one line per finished "
+                                   "optimisation) and DIR/span.json; a killed or interrupted run continues with "
+                                   "--resume and the same settings. One process at a time per DIR.")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="run folder (created): designs.csv, journal.jsonl, span.json")
     p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
-    p.add_argument("--resume", action="store_true", help="continue a killed run in DIR")
-    p.add_argument("--ray", metavar="ADDRESS", default=None, help="run on a Ray cluster ('local' starts one here)")
-    p.add_argument("--max-optimisations", type=int, default=None, metavar="N", help="budget of optimisations")
-    p.add_argument("--max-attempts", type=int, default=3, help="tries per design before giving up (0: unlimited)")
-    p.add_argument("--origin", type=float, nargs=5, default=None, metavar="D", help="d0 (default: the paper's)")
-    p.add_argument("--step", type=float, nargs=5, default=None, metavar="S", help="s_D (default: the paper's)")
-    p.add_argument("--upper", type=float, nargs=5, default=None, metavar="D", help="upper corner of the region")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--resume", action="store_true",
+                   help="continue the run in DIR from its journal (same settings; refused if DIR holds none)")
+    p.add_argument("--ray", metavar="ADDRESS", default=None,
+                   help="run on a Ray cluster ('local' starts one here; default: local processes)")
+    p.add_argument("--max-optimisations", type=int, default=None, metavar="N",
+                   help="stop after N optimisations (default: no budget, span until the queue is empty)")
+    p.add_argument("--max-attempts", type=int, default=3, metavar="N",
+                   help="optimisations per design before it is given up (0: unlimited; default 3)")
+    p.add_argument("--origin", type=float, nargs=5, default=None, metavar="D",
+                   help="d0, the first design (default: the paper's 0.04 0.02 0.3 0 0.4)")
+    p.add_argument("--step", type=float, nargs=5, default=None, metavar="S",
+                   help="s_D, the grid step (default: the paper's 0.02 0.02 0.3 0.1 0.4)")
+    p.add_argument("--upper", type=float, nargs=5, default=None, metavar="D",
+                   help="upper corner of the region to span, inclusive (default: none, the design rules bound it)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the optimisations' random starts (default 0)")
     p.set_defaults(func=cmd_span)
 
     from .cli import add_group
@@ -129,12 +141,31 @@ def cmd_span(args) -> int:
         kw["step"] = tuple(args.step)
     if args.upper:
         kw["upper"] = tuple(args.upper)
-    res = span(args.out, SpanConfig(**kw), workers=args.workers, resume=args.resume,
-               max_optimisations=args.max_optimisations, ray_address=args.ray)
+    try:
+        res = span(args.out, SpanConfig(**kw), workers=args.workers, resume=args.resume,
+                   max_optimisations=args.max_optimisations, ray_address=args.ray)
+    except KeyboardInterrupt:
+        print(f"legs span: interrupted; {Path(args.out) / 'designs.csv'} holds the designs found so far; "
+              f"continue with `{_span_resume_command(args)}`", file=sys.stderr)
+        return 130
     print(f"{res.valid} valid designs from {res.optimisations} optimisations "
           f"({res.from_journal} from the journal), {res.given_up} given up, {res.pending} pending, "
           f"{res.wall_s:.1f} s -> {Path(args.out) / 'designs.csv'}")
     return 0
+
+
+def _span_resume_command(args) -> str:
+    """The `legs span ... --resume` that continues this run: its folder and the settings it was given."""
+    import shlex
+
+    parts = ["legs", "span", "--out", str(args.out)]
+    for flag, value in (("--ray", args.ray), ("--max-optimisations", args.max_optimisations),
+                        ("--max-attempts", args.max_attempts if args.max_attempts != 3 else None),
+                        ("--origin", args.origin), ("--step", args.step), ("--upper", args.upper),
+                        ("--seed", args.seed or None), ("--workers", args.workers)):
+        if value is not None:
+            parts += [flag, *(str(v) for v in value)] if isinstance(value, (list, tuple)) else [flag, str(value)]
+    return shlex.join(parts + ["--resume"])
 
 
 def cmd_space_plot(args) -> int:

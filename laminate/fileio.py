@@ -1,9 +1,10 @@
-"""Atomic file writes and output-folder checks shared by every command."""
+"""Atomic file writes, output-folder checks and the run-folder lock shared by every command."""
 
 from __future__ import annotations
 
 import os
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 from .errors import InputError
@@ -76,3 +77,89 @@ def read_journal(path: str | Path) -> tuple[list[dict], int]:
             break
         good += len(line)
     return entries, good
+
+
+# -- run-folder lock ----------------------------------------------------------------------------------
+LOCK_NAME = ".lock"
+_HELD_LOCK_FDS: set = set()
+
+
+def _close_locks_in_child() -> None:
+    """A forked worker must not keep its parent's run folder locked after the parent dies."""
+    for fd in list(_HELD_LOCK_FDS):
+        try:
+            os.close(fd)
+        except OSError:
+            pass
+    _HELD_LOCK_FDS.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_close_locks_in_child)
+
+
+def lock_holder(path: str | Path) -> dict:
+    """What the lock file of run folder `path` says about its holder ({} when unreadable)."""
+    import json
+
+    try:
+        return json.loads((Path(path) / LOCK_NAME).read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _in_use_message(path: Path, field: str) -> str:
+    holder = lock_holder(path)
+    if not holder.get("pid"):
+        return f"{field}: {path} is in use by another process; wait for it to finish or stop it"
+    import socket
+
+    where = "" if holder.get("host") in (None, socket.gethostname()) else f" on {holder['host']}"
+    return (f"{field}: {path} is in use by pid {holder['pid']}{where} ({holder.get('command', '?')}, "
+            f"started {holder.get('started', '?')}); wait for it to finish or stop it")
+
+
+@contextmanager
+def hold_run_folder(path: str | Path, what: str, field: str = "--out"):
+    """Hold run folder `path` (created if needed) for this process while the block runs, or raise
+    InputError saying which process holds it.
+
+    An exclusive flock on PATH/.lock: the kernel drops it when the process ends in any way (a
+    crash or SIGKILL included), so a dead run never blocks the next. The file names the holder
+    (pid, command `what`, host, start time) for the message a second process gets.
+    """
+    import json
+    import socket
+    import time
+
+    created = not Path(path).exists()
+    path = ensure_writable_dir(path, field)
+    try:
+        import fcntl
+    except ImportError:  # no flock (Windows): run unguarded
+        yield path
+        return
+    fd = os.open(path / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise InputError(_in_use_message(path, field)) from None
+    _HELD_LOCK_FDS.add(fd)
+    try:
+        info = {"pid": os.getpid(), "command": what, "host": socket.gethostname(),
+                "started": time.strftime("%Y-%m-%d %H:%M:%S")}
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, (json.dumps(info) + "\n").encode(), 0)
+        yield path
+    except BaseException:
+        try:
+            if created and [p.name for p in path.iterdir()] == [LOCK_NAME]:  # failed before writing anything:
+                (path / LOCK_NAME).unlink()  # leave no empty folder behind
+                path.rmdir()
+        except OSError:
+            pass
+        raise
+    finally:
+        _HELD_LOCK_FDS.discard(fd)
+        os.close(fd)  # releases the lock; the file stays (removing it would race a process opening it)

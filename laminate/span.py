@@ -24,7 +24,7 @@ import numpy as np
 
 from .design import DESIGN_FIELDS, Design, LegRecord, Shape, format_csv
 from .errors import InputError
-from .fileio import atomic_write, ensure_writable_dir, read_journal
+from .fileio import atomic_write, hold_run_folder, read_journal
 from .optimise import OptimiserSettings, solve
 
 JOURNAL = "journal.jsonl"
@@ -163,10 +163,17 @@ def _admissible(config: SpanConfig, index: tuple) -> bool:
     return True
 
 
+def _ignore_sigint() -> None:
+    """Workers leave Ctrl-C to the main process, which journals, writes designs.csv and stops them."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class _LocalRunner:
     def __init__(self, workers: int):
         self.workers = workers
-        self.pool = ProcessPoolExecutor(workers) if workers > 1 else None
+        self.pool = ProcessPoolExecutor(workers, initializer=_ignore_sigint) if workers > 1 else None
 
     def run(self, tasks, on_result):
         """Run tasks, handing each result over as soon as it is done (so it is journalled at once)."""
@@ -177,9 +184,14 @@ class _LocalRunner:
         for fut in as_completed([self.pool.submit(run_task, t) for t in tasks]):
             on_result(fut.result())
 
-    def close(self):
-        if self.pool is not None:
-            self.pool.shutdown(cancel_futures=True)
+    def close(self, now: bool = False):
+        """Shut the workers down; `now` (on an interrupt) stops running optimisations too."""
+        if self.pool is None:
+            return
+        if now:
+            for proc in list((getattr(self.pool, "_processes", None) or {}).values()):
+                proc.terminate()
+        self.pool.shutdown(cancel_futures=True)
 
 
 class _RayRunner:
@@ -204,31 +216,27 @@ class _RayRunner:
             done, pending = self.ray.wait(pending, num_returns=1)
             on_result(self.ray.get(done[0]))
 
-    def close(self):
+    def close(self, now: bool = False):
         pass
 
 
 def _progress_printer(stream, budget):
+    from .progress import ProgressLine
+
     t0 = time.perf_counter()
-    last = [0.0]
+    line_out = ProgressLine(stream, every_s=1.0)
 
     def show(state: SpanState, done_now: int, final=False):
-        now = time.perf_counter()
-        if not final and now - last[0] < 1.0:
+        if not final and not line_out.due():
             return
-        last[0] = now
-        rate = done_now / max(now - t0, 1e-9)
+        rate = done_now / max(time.perf_counter() - t0, 1e-9)
         eta = ""
         if budget and rate > 0:
             eta = f" | ETA ≤ {max(budget - state.optimisations, 0) / rate:5.0f} s"
-        line = (f"span: valid {len(state.valid):4d} | pending {len(state.queue):4d} | "
-                f"tried {state.optimisations:5d} | {rate:5.2f} opt/s{eta}")
-        if stream.isatty():
-            stream.write("\r" + line + ("\n" if final else ""))
-        else:
-            stream.write(line + "\n")
-        stream.flush()
+        line_out.show(f"span: valid {len(state.valid):4d} | pending {len(state.queue):4d} | "
+                      f"tried {state.optimisations:5d} | {rate:5.2f} opt/s{eta}", final=final)
 
+    show.end = line_out.end
     return show
 
 
@@ -241,7 +249,17 @@ def span(out_dir: str | Path, config: SpanConfig = SpanConfig(), workers: int | 
     workers = (os.cpu_count() or 1) if workers is None else workers
     if workers < 1:
         raise InputError(f"--workers: must be >= 1, got {workers}")
-    out = ensure_writable_dir(out_dir)
+    if resume and not (Path(out_dir) / JOURNAL).exists():
+        raise InputError(f"--resume: {out_dir} holds no spanning run to continue (no {JOURNAL}); "
+                         "start without --resume")
+    what = f"legs span --out {out_dir}" + (" --resume" if resume else "")
+    with hold_run_folder(out_dir, what) as out:  # one process at a time per folder
+        return _span(out, config, workers, resume, max_optimisations, ray_address,
+                     progress or _progress_printer(progress_stream, max_optimisations))
+
+
+def _span(out: Path, config: SpanConfig, workers: int, resume: bool, max_optimisations: int | None,
+          ray_address: str | None, show: Callable) -> SpanResult:
     cfg_path, journal_path = out / CONFIG, out / JOURNAL
     if journal_path.exists() and not resume:
         raise InputError(f"--out: {out} already holds a spanning run; add --resume to continue it or pick a new folder")
@@ -253,7 +271,6 @@ def span(out_dir: str | Path, config: SpanConfig = SpanConfig(), workers: int | 
 
     runner = _RayRunner(ray_address) if ray_address is not None else _LocalRunner(workers)
     journal = Journal(journal_path)
-    show = progress or _progress_printer(progress_stream, max_optimisations)
     t0 = time.perf_counter()
     state = SpanState()
     origin = (0,) * 5
@@ -262,6 +279,7 @@ def span(out_dir: str | Path, config: SpanConfig = SpanConfig(), workers: int | 
     warm: dict[tuple, tuple | None] = {origin: None}
     computed = 0
     unlimited = config.max_attempts == 0
+    interrupted = False
     try:
         while state.queue and (max_optimisations is None or state.optimisations < max_optimisations):
             room = config.batch_size if max_optimisations is None else min(config.batch_size, max_optimisations - state.optimisations)
@@ -303,9 +321,14 @@ def span(out_dir: str | Path, config: SpanConfig = SpanConfig(), workers: int | 
             show(state, computed)
             if len(state.valid) and state.optimisations % (config.batch_size * 8) < config.batch_size:
                 _write_designs(out, config, state)
+    except KeyboardInterrupt:
+        interrupted = True
+        getattr(show, "end", lambda: None)()
+        _write_designs_from_journal(out, config, journal)  # designs.csv agrees with what was journalled
+        raise
     finally:
         journal.close()
-        runner.close()
+        runner.close(now=interrupted)
     _write_designs(out, config, state)
     show(state, computed, final=True)
     return SpanResult(records=_records(config, state), optimisations=state.optimisations, valid=len(state.valid),
@@ -320,3 +343,14 @@ def _records(config: SpanConfig, state: SpanState) -> list[LegRecord]:
 
 def _write_designs(out: Path, config: SpanConfig, state: SpanState) -> None:
     atomic_write(out / DESIGNS, format_csv(_records(config, state)))
+
+
+def _write_designs_from_journal(out: Path, config: SpanConfig, journal: Journal) -> None:
+    """designs.csv of every valid optimisation in the journal. A resumed run replays the same tasks,
+    so each of them is in its final design set, with the same shape: after an interrupt the file
+    then holds exactly what the journal proves, not the state of the last periodic write."""
+    state = SpanState()
+    for e in journal.entries.values():
+        if e["valid"]:
+            state.valid[tuple(e["index"])] = (e["shape"], e["cost"])
+    _write_designs(out, config, state)

@@ -80,21 +80,95 @@ def cmd_train(args) -> int:
         return 0
     if args.updates is not None and args.updates < 1:
         raise InputError(f"--updates: must be >= 1, got {args.updates}")
+    from laminate.fileio import hold_run_folder
+
+    what = f"legs train --out {args.out}" + (" --resume" if args.resume else "")
+    with hold_run_folder(args.out, what):  # one process at a time writes a run's checkpoints
+        return _train(args, config)
+
+
+class _Stopped(BaseException):
+    """A stop signal (SIGTERM, Ctrl-C) asked training to end; raised between two updates."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+class _StopRequest:
+    """SIGTERM or Ctrl-C: let the current update finish, then stop so that a final checkpoint can be saved
+    at a consistent point (between two updates). A second signal stops at once, mid-update."""
+
+    SIGNALS = ("SIGINT", "SIGTERM")
+
+    def __init__(self, trainer):
+        self.trainer, self.signum, self._previous = trainer, None, {}
+
+    def _handle(self, signum, frame):
+        import signal
+
+        if self.signum is not None:
+            raise KeyboardInterrupt  # the second signal: do not wait for the update
+        self.signum = signum
+        print(f"legs train: {signal.Signals(signum).name}: finishing update {self.trainer.update + 1}, then "
+              "saving a checkpoint (send it again to stop at once, losing that update)", file=sys.stderr, flush=True)
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for name in self.SIGNALS:
+                sig = getattr(signal, name)
+                self._previous[sig] = signal.signal(sig, self._handle)
+        train_update = self.trainer.train_update
+
+        def guarded():  # Trainer.run calls this at the start of every update
+            if self.signum is not None:
+                raise _Stopped(self.signum)
+            return train_update()
+
+        self.trainer.train_update = guarded
+        return self
+
+    def __exit__(self, *exc):
+        import signal
+
+        del self.trainer.train_update
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        return False
+
+
+def _train(args, config) -> int:
+    from .checkpoint import load_checkpoint
     from .train import Trainer
 
     trainer = Trainer(config, args.out, resume=args.resume)
     print(f"legs train: {config.task}, {config.num_envs} envs x {config.num_steps} steps, "
           f"{trainer.curriculum.num_delegates} delegates, device {trainer.device}, {trainer.threads} torch threads; "
           f"update {trainer.update}/{config.max_updates} -> {Path(args.out)}", flush=True)
+    resume = f"`legs train --out {args.out} --resume`"
+    stop = _StopRequest(trainer)
     try:
-        trainer.run(args.updates)
+        with stop:
+            trainer.run(args.updates)
+    except _Stopped as e:
+        path = trainer.save()  # atomic; the state is that of a finished update
+        trainer.close()
+        print(f"legs train: stopped; checkpoint {path} at update {trainer.update}; continue with {resume}",
+              file=sys.stderr)
+        return 128 + e.signum
     except KeyboardInterrupt:
         trainer.close()
-        from .checkpoint import load_checkpoint
-        saved = load_checkpoint(trainer.checkpoint_path)["update"] if trainer.checkpoint_path.exists() else 0
-        print(f"legs train: interrupted; continue from the checkpoint of update {saved} with "
-              f"`legs train --out {args.out} --resume`", file=sys.stderr)
-        return 130
+        if trainer.checkpoint_path.exists():
+            saved = load_checkpoint(trainer.checkpoint_path)["update"]
+            print(f"legs train: interrupted during update {trainer.update + 1}; continue from the checkpoint of "
+                  f"update {saved} with {resume}", file=sys.stderr)
+        else:
+            print(f"legs train: interrupted during update {trainer.update + 1}, before the first checkpoint; "
+                  f"start again with `legs train --out {args.out} ...`", file=sys.stderr)
+        return 128 + (stop.signum or 2)
     trainer.close()
     print(f"legs train: checkpoint {trainer.checkpoint_path} at update {trainer.update}; "
           f"export with `legs export {args.out} --out DIR`")
