@@ -107,7 +107,7 @@ def prbm_main(args) -> int:
     else:
         print(f"leg: {resolved.report}")
         print(report.table())
-    return 0
+    return 0 if report.ok else 1  # a flag fails the check, as `legs fab` refuses to cut it
 
 
 def register(sub) -> None:
@@ -131,10 +131,15 @@ def register(sub) -> None:
     p.set_defaults(func=fab_main)
 
     q = sub.add_parser("prbm", help="PRBM stiffness, stress and safety factor of the flexible links",
-                       description="Check each flexible link of a design: PRBM stiffness, root bending stress at the "
-                                   "worst load over the stroke, safety factor, pseudo-rigid angle, with flags.")
+                       description="Check each flexible link of a design: PRBM stiffness, root bending stress, safety "
+                                   "factor and pseudo-rigid angle under each load case (named on its row: the parallel "
+                                   "spring's largest joint torque over the stroke; the series spring's walking load, "
+                                   "estimated or from --loads; the servo stall, for information), and the hinges' "
+                                   "strain, with flags and fixes. `legs solve` and `legs check` print the same "
+                                   "numbers. Exit 0: all within limits, 1: something flagged (or no valid leg), "
+                                   "2: bad input.")
     add_leg_arguments(q)
-    q.add_argument("--json", action="store_true", help="JSON output")
+    q.add_argument("--json", action="store_true", help="print one JSON object instead of the table (default: the table)")
     q.add_argument("--min-safety", type=float, default=None, help="flag safety factors below this (default 1.5)")
     q.add_argument("--max-angle-deg", type=float, default=None, help="flag pseudo-rigid angles above this (default 64.3)")
     q.add_argument("--servo-torque", type=float, default=None, help="knee servo torque through the series spring, N·m "

@@ -6,6 +6,8 @@ The names below load on first use (PEP 562), so importing a submodule (e.g. the 
 
 from importlib import import_module
 
+__version__ = "0.1.0"  # the fallback of `legs --version` when the distribution is not installed (pyproject.toml)
+
 _EXPORTS = {
     "design": ("DESIGN_FIELDS", "SHAPE_FIELDS", "Design", "LegRecord", "Shape", "paper_design_space", "read_csv"),
     "errors": ("InputError",),
@@ -16,6 +18,7 @@ _EXPORTS = {
 _WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
 
 __all__ = [
+    "__version__",
     "DESIGN_FIELDS", "SHAPE_FIELDS", "Design", "Shape", "LegRecord", "read_csv", "paper_design_space", "InputError",
     "Leg", "ConstraintCheck", "evaluate", "LegConstants", "LayerStack", "Material", "paper_stack",
     "DEFAULT_CONSTANTS", "OptimiserSettings", "SolveResult", "solve",

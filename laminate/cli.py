@@ -71,8 +71,35 @@ def _usage(parser) -> int:
     return 2
 
 
+DISTRIBUTION = "tunable-legs"  # pyproject.toml's project name
+
+
+def version() -> str:
+    """The installed distribution's version, or the package's own when it runs from a source tree."""
+    from importlib import metadata
+
+    try:
+        return metadata.version(DISTRIBUTION)
+    except metadata.PackageNotFoundError:
+        from . import __version__
+
+        return __version__
+
+
+class _VersionAction(argparse.Action):
+    """`--version`: looked up only when asked (metadata reads are not free, and `legs --help` stays fast)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"legs {version()}")
+        parser.exit(0)
+
+
 def build_parser(modules=COMMAND_MODULES) -> argparse.ArgumentParser:
     parser = _Parser(prog="legs", description="Tunable compliant laminate legs: design, fabricate, simulate, learn, curate, run.")
+    parser.add_argument("--version", action=_VersionAction, help="print the version of the tunable-legs package and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     register_modules(sub, modules)
     return parser

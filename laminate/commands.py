@@ -12,18 +12,26 @@ from .resolve import add_leg_arguments
 
 def register(sub) -> None:
     p = sub.add_parser("solve", help="find a leg shape for five design parameters (or every row of a designs file)",
-                       description="Solve one leg and draw it (report, leg.png, leg.json), or with --designs FILE.csv "
-                                   "and no --row solve every row in parallel into --out SOLVED.csv.")
+                       description="Solve one leg and print its report (with --out DIR also DIR/leg.png and "
+                                   "DIR/leg.json; nothing is written without --out), or with --designs FILE.csv and "
+                                   "no --row solve every row in parallel into --out SOLVED.csv. Exit 0: a valid leg "
+                                   "(every row valid), 1: none found (a row without one), 2: bad input.")
     add_leg_arguments(p)
-    p.add_argument("--json", action="store_true", help="print one JSON object instead of the report")
-    p.add_argument("--out", default=None, help="one leg: folder for leg.png and leg.json (default: current "
-                   "folder); a batch (--designs without --row): the solved designs CSV to write")
-    p.add_argument("--workers", type=int, default=None, help="batch: processes (default: all cores)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of the report (default: the "
+                   "report)")
+    p.add_argument("--out", default=None, metavar="DIR|SOLVED.csv", help="one leg: the folder to write leg.png and "
+                   "leg.json into (default: none, nothing is written); a batch (--designs without --row): the "
+                   "solved designs CSV to write (required)")
+    p.add_argument("--workers", type=int, default=None, metavar="N", help="batch: processes (default: all cores)")
     p.set_defaults(func=cmd_solve)
 
-    p = sub.add_parser("check", help="evaluate the legs of a designs CSV without optimising")
-    p.add_argument("file", metavar="FILE.csv")
-    p.add_argument("--json", action="store_true", help="print a JSON list, one object per row")
+    p = sub.add_parser("check", help="evaluate the legs of a designs CSV without optimising",
+                       description="Evaluate every row of a designs CSV (design and shape columns) as it is: "
+                                   "constraints, springs and the flexure check of `legs prbm`. Rows are numbered "
+                                   "from 0 (the first data row), as --row counts them in every leg command.")
+    p.add_argument("file", metavar="FILE.csv", help="designs file with design and shape columns")
+    p.add_argument("--json", action="store_true", help="print a JSON list, one object per row in file order "
+                   "(default: the report of each row)")
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("span", help="span the design space (Algorithm 1) into DIR/designs.csv",
@@ -55,8 +63,8 @@ def register(sub) -> None:
 
     ssub = add_group(sub, "space", help="design-space tools")
     p = ssub.add_parser("plot", help="the paper's Fig. 5: 2-D histograms of a design set")
-    p.add_argument("file", metavar="DESIGNS.csv")
-    p.add_argument("--out", required=True, metavar="FILE.png")
+    p.add_argument("file", metavar="DESIGNS.csv", help="designs file (design columns; shape columns are not needed)")
+    p.add_argument("--out", required=True, metavar="FILE.png", help="the figure to write (required)")
     p.set_defaults(func=cmd_space_plot)
 
 
@@ -71,19 +79,30 @@ def cmd_solve(args) -> int:
     if args.workers is not None:
         raise InputError("--workers: only for a batch solve (--designs FILE.csv without --row)")
     request = leg_request(args)
-    out = ensure_writable_dir(args.out or ".")
+    out = ensure_writable_dir(args.out) if args.out is not None else None
     res = request.resolve()
     leg = res.leg
-    payload = dict(leg.to_json(), source=res.source, report=res.report)
-    save_png(leg, out / "leg.png")
-    atomic_write(out / "leg.json", json.dumps(payload, indent=1))
+    prbm = _prbm(leg)
+    payload = dict(leg.to_json(), source=res.source, report=res.report,
+                   flexures=None if prbm is None else prbm.to_json()["flexures"])
+    if out is not None:
+        save_png(leg, out / "leg.png")
+        atomic_write(out / "leg.json", json.dumps(payload, indent=1))
     if args.json:
         print(json.dumps(payload))
     else:
         print(f"leg: {res.report}")
-        print(leg_report(leg))
-        print(f"\ndrawing: {out / 'leg.png'}")
+        print(leg_report(leg, prbm))
+        print(f"\nwrote {out / 'leg.png'} and {out / 'leg.json'}" if out is not None else
+              "\nnothing written (--out DIR writes leg.png and leg.json)")
     return 0 if leg.valid else 1
+
+
+def _prbm(leg):
+    """The flexure check of `legs prbm` with its default limits (None when the linkage does not close)."""
+    from .prbm_check import check_leg
+
+    return check_leg(leg) if leg.closes else None
 
 
 def cmd_solve_batch(args) -> int:
@@ -123,9 +142,9 @@ def cmd_check(args) -> int:
     if args.json:
         print(json.dumps([leg.to_json() for leg in legs]))
     else:
-        for i, leg in enumerate(legs, start=1):
+        for i, leg in enumerate(legs):  # 0-based, as --row counts
             print(f"=== row {i} ===")
-            print(leg_report(leg))
+            print(leg_report(leg, _prbm(leg)))
         n_ok = sum(leg.valid for leg in legs)
         print(f"\n{n_ok} of {len(legs)} legs valid")
     return 0

@@ -48,7 +48,8 @@ def test_solve_cli_json(legs, tmp_path):
     r = legs("solve", "0.04", "0.02", "0.3", "0", "0.4", "--json", "--out", tmp_path)
     assert r.returncode == 0, r.stderr
     obj = json.loads(r.stdout)
-    assert set(obj) == {"design", "shape", "valid", "cost", "constraints", "stiffness", "stack", "source", "report"}
+    assert set(obj) == {"design", "shape", "valid", "cost", "constraints", "stiffness", "stack", "source", "report",
+                        "flexures"}  # flexures: the check of `legs prbm` (stress and load case of each spring)
     assert obj["stack"] == "paper"  # the layer stack the springs were computed for
     assert len(obj["design"]) == 5 and len(obj["shape"]) == 8 and obj["valid"] is True
     for c in obj["constraints"].values():

@@ -60,7 +60,8 @@ def test_leg_report_uses_the_leg_springs():
 def test_prbm_command_json_and_csv_row(tmp_path, capsys):
     csv_path = tmp_path / "designs.csv"
     csv_path.write_text(format_csv([LegRecord(KNOWN_DESIGN, KNOWN_SHAPE, 0.39)]))
-    assert main(["prbm", "--designs", str(csv_path), "--row", "0", "--json", "--servo-torque", "0.2"]) == 0
+    # exit 1: the known leg's series spring is flagged (walking SF 1.47 < 1.5); the JSON is printed all the same
+    assert main(["prbm", "--designs", str(csv_path), "--row", "0", "--json", "--servo-torque", "0.2"]) == 1
     out = json.loads(capsys.readouterr().out)
     names = [f["name"] for f in out["flexures"]]
     assert names == ["parallel_spring", "series_spring", "series_spring"]

@@ -87,7 +87,8 @@ def _command(name, tmp_path):
     """argv prefix and suffix of one leg command, writing into tmp_path."""
     return {
         "solve": (["solve"], ["--out", str(tmp_path / "solve"), "--json"]),
-        "prbm": (["prbm"], ["--json"]),
+        # --min-safety 1.4: the known leg's series spring (SF 1.47 < 1.5) would exit 1 (a flag), not the subject here
+        "prbm": (["prbm"], ["--json", "--min-safety", "1.4"]),
         # --accept-flags: the known leg's series spring is flagged by the flexure check (SF 1.47 < 1.5)
         "fab": (["fab"], ["--out", str(tmp_path / "fab"), "--no-preview", "--json", "--accept-flags"]),
         "sim export": (["sim", "export"], ["--out", str(tmp_path / "robot.xml"), "--terrain", "plane"]),
