@@ -18,6 +18,7 @@ from laminate.errors import InputError
 PRESET_DIR = Path(__file__).with_name("presets")
 TASKS = ("locomotion", "toy")
 DEVICES = ("auto", "cpu", "cuda")
+SYMMETRY_MODES = ("none", "left-right", "full")  # learn.symmetry.MODES
 
 
 @dataclass(frozen=True)
@@ -53,6 +54,8 @@ class TrainConfig:
     # networks
     hidden_sizes: tuple = (512, 256, 128)
     init_log_std: float = 0.0
+    init_from: str = ""  # a checkpoint or run folder whose networks start this run (design inputs re-expressed)
+    symmetry: str = "none"  # mirrored copies of each transition in the update: none, left-right or full
     # curriculum (Algorithm 2)
     num_delegates: int = 10
     cell_vx: float = 0.2  # m/s
@@ -67,10 +70,17 @@ class TrainConfig:
     checkpoint_every: int = 50  # updates
     log_every: int = 1  # updates between console lines
     walk_check_every: int = 0  # updates between walking checks of the policy on its designs (0 = none)
+    walk_check_designs: str = ""  # designs of the walking check: "" (the training designs), space:N or a CSV
+    walk_check_speeds: tuple = (0.2,)  # |v_x| of the walking check, m/s; the best check walks most at all speeds
 
     def __post_init__(self):
         object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
         object.__setattr__(self, "env", tuple(sorted((str(k), v) for k, v in dict(self.env).items())))
+        object.__setattr__(self, "walk_check_speeds", tuple(float(v) for v in self.walk_check_speeds))
+        if self.symmetry not in SYMMETRY_MODES:
+            raise InputError(f"symmetry: expected one of {', '.join(SYMMETRY_MODES)}, got {self.symmetry!r}")
+        if not self.walk_check_speeds or not all(math.isfinite(v) and v > 0 for v in self.walk_check_speeds):
+            raise InputError(f"walk_check_speeds: expected speeds > 0 m/s like 0.2,0.4, got {self.walk_check_speeds}")
         if self.task not in TASKS:
             raise InputError(f"task: expected one of {', '.join(TASKS)}, got {self.task!r}")
         if self.device not in DEVICES:
@@ -112,7 +122,7 @@ class TrainConfig:
     def tracking_threshold(self) -> float:
         """r_th of Algorithm 2 on the episode score the environments report, the mean of the unweighted
         tracking value exp(−25·(Δv_x² + Δw_z²)): exp(−25·(0.1² + 0.1²)) ≈ 0.6065. On the weighted reward
-        (weight 2) that is platform.md's 2·exp(−25·(0.1² + 0.1²)) ≈ 1.2131: the same test."""
+        (weight 2) that is the evaluation's 2·exp(−25·(0.1² + 0.1²)) ≈ 1.2131: the same test."""
         return math.exp(-25.0 * ((0.5 * self.cell_vx) ** 2 + (0.5 * self.cell_wz) ** 2))
 
     @property
@@ -122,6 +132,7 @@ class TrainConfig:
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
         d["hidden_sizes"] = list(self.hidden_sizes)
+        d["walk_check_speeds"] = list(self.walk_check_speeds)
         d["env"] = dict(self.env)
         return d
 
@@ -183,6 +194,12 @@ def _coerce(name: str, kind, value, source: str = "--set"):
             return tuple(int(str(v).strip()) for v in items if str(v).strip())
         except ValueError:
             raise InputError(f"{where}: expected comma-separated layer sizes like 512,256,128, got {value!r}") from None
+    if name == "walk_check_speeds":
+        items = value.split(",") if isinstance(value, str) else list(value)
+        try:
+            return tuple(float(str(v).strip()) for v in items if str(v).strip())
+        except ValueError:
+            raise InputError(f"{where}: expected comma-separated speeds in m/s like 0.2,0.4, got {value!r}") from None
     if name == "env":
         if not isinstance(value, dict):
             raise InputError(f"{where}: expected an object of EnvConfig fields, got {value!r}")

@@ -4,7 +4,7 @@ Designs are grouped by k-means over their normalised design vectors; each group 
 grid of command cells of cell_vx × cell_wz, starting with the cell (0, 0). Every finished episode
 updates its cell's exponential moving average of the episode's mean tracking reward (unweighted,
 exp(−25·(Δv_x² + Δw_z²)), 0 for a terminated episode); when the EMA exceeds the threshold
-r_th = exp(−25·‖cell/2‖²) ≈ 0.6065 (platform.md's 1.2131 on the ×2 weighted reward), the cell's four neighbours and their reflections about both axes join
+r_th = exp(−25·‖cell/2‖²) ≈ 0.6065 (1.2131 on the ×2 weighted reward the evaluation uses), the cell's four neighbours and their reflections about both axes join
 the grid. A resetting environment gets a cell uniformly from its delegate's grid and a command
 uniformly inside that cell.
 """

@@ -77,9 +77,14 @@ def plot_curves(run_dir: str | Path, out_png: str | Path, title: str | None = No
     if walks:
         ax = axes.ravel()[-1]
         x = np.array([w["global_step"] for w in walks], dtype=float) / 1e6
-        ax.plot(x, [w["walking"] for w in walks], "o-", label="walk both ways")
-        ax.axhline(walks[-1]["designs"], color="0.6", lw=0.8, ls="--", label="designs trained on")
-        ax.set_title("designs walking (legs walk: ±0.2 m/s, 2 s)", fontsize=10)
+        speeds = list(dict.fromkeys(v for w in walks for v in w.get("walking_by_speed", {})))
+        if speeds:  # checks at several speeds: one line per speed
+            for v in speeds:
+                ax.plot(x, [w.get("walking_by_speed", {}).get(v, np.nan) for w in walks], "o-", label=f"±{v} m/s")
+        else:
+            ax.plot(x, [w["walking"] for w in walks], "o-", label="±0.2 m/s")
+        ax.axhline(walks[-1]["designs"], color="0.6", lw=0.8, ls="--", label="designs checked")
+        ax.set_title("designs walking both ways (legs walk, 2 s)", fontsize=10)
         ax.set_xlabel("environment samples (millions)")
         ax.set_ylim(bottom=0)
         ax.set_xlim(0, rows[-1]["global_step"] / 1e6 * 1.02)  # the whole run, like the other panels

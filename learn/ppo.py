@@ -53,8 +53,9 @@ def gaussian_kl(mu_old, std_old, mu_new, std_new) -> torch.Tensor:
 class PPO:
     """Owns the optimiser and the current learning rate; `update` consumes one filled rollout."""
 
-    def __init__(self, policy: ActorCritic, settings: PPOSettings):
+    def __init__(self, policy: ActorCritic, settings: PPOSettings, augment=None):
         self.policy, self.settings = policy, settings
+        self.augment = augment  # minibatch -> minibatch with extra (e.g. mirrored) samples, or None
         self.learning_rate = settings.learning_rate
         self.optimizer = torch.optim.Adam(policy.parameters(), lr=self.learning_rate)
 
@@ -77,9 +78,15 @@ class PPO:
         count = 0
         for _ in range(s.num_epochs):
             for mb in storage.minibatches(s.num_minibatches, generator):
+                collected = len(mb["obs"])  # the KL that steers the learning rate is over collected samples
+                if self.augment is not None:
+                    mb = self.augment(mb)
                 log_prob, entropy, value, mean, std = self.policy.evaluate(mb["obs"], mb["actions"])
                 with torch.no_grad():
-                    kl_mean = gaussian_kl(mb["means"], mb["stds"], mean, std).mean().item()
+                    kl = gaussian_kl(mb["means"], mb["stds"], mean, std)
+                    kl_mean = kl[:collected].mean().item()
+                    if len(kl) > collected:  # how far the policy is from symmetric (KL on the mirrored copies)
+                        totals["kl_mirrored"] = totals.get("kl_mirrored", 0.0) + kl[collected:].mean().item()
                 if s.adaptive_lr:
                     self._adapt_lr(kl_mean)
 

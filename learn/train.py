@@ -39,7 +39,8 @@ TENSORBOARD_DIR = "tensorboard"
 # Keys a resumed run may change: they do not alter what is learnt.
 WALKS_NAME = "walks.jsonl"
 BEST_NAME = "best.pt"
-RESUME_MUTABLE = ("max_updates", "checkpoint_every", "log_every", "walk_check_every", "device", "torch_threads")
+RESUME_MUTABLE = ("max_updates", "checkpoint_every", "log_every", "walk_check_every", "walk_check_designs",
+                  "walk_check_speeds", "device", "torch_threads")
 
 
 # -- set-up helpers ----------------------------------------------------------------------------------
@@ -143,7 +144,16 @@ class Trainer:
         self.obs_dim = int(self.env.single_observation_space.shape[0])
         self.act_dim = int(self.env.single_action_space.shape[0])
         self.policy = ActorCritic(self.obs_dim, self.act_dim, config.hidden_sizes, config.init_log_std).to(self.device)
-        self.ppo = PPO(self.policy, PPOSettings.from_config(config))
+        if config.init_from and checkpoint is None:  # start from another run's gait, read on this run's scale
+            from .transfer import load_initial_networks
+            self.policy.load_state_dict(load_initial_networks(config.init_from, describe_env(self.env), self.obs_dim,
+                                                              self.act_dim, config.hidden_sizes))
+        augment = None
+        if config.symmetry != "none":
+            from .symmetry import augment_minibatch, symmetry_for
+            symmetry = symmetry_for(describe_env(self.env), config.symmetry)
+            augment = lambda mb: augment_minibatch(mb, symmetry)  # noqa: E731
+        self.ppo = PPO(self.policy, PPOSettings.from_config(config), augment=augment)
         self.storage = RolloutStorage(config.num_steps, config.num_envs, self.obs_dim, self.act_dim, self.device)
         self.curriculum = GridCurriculum(
             design_points(self.env.design_set), num_delegates=config.num_delegates,
@@ -272,11 +282,11 @@ class Trainer:
         return scalars
 
     def walk_check(self) -> dict:
-        """The release walking check (learn.walkcheck) of the current policy on every training design.
+        """The release walking check (learn.walkcheck) of the current policy at each walk_check_speeds.
 
-        Appends the result to RUN/walks.jsonl and TensorBoard (walk/designs_walking), and keeps the
-        checkpoint of the best check so far as RUN/best.pt: most designs walking, then the smallest mean
-        |v_x − command| over all designs and both commands.
+        On walk_check_designs (default: the training designs). Appends the result to RUN/walks.jsonl and
+        TensorBoard (walk/designs_walking_V), and keeps the checkpoint of the best check so far as
+        RUN/best.pt: most designs walking summed over the speeds, then the smallest mean |v_x − command|.
         Touches no RNG the training uses: a run with checks trains exactly like one without.
         """
         import tempfile
@@ -285,33 +295,49 @@ class Trainer:
         from .walkcheck import WalkCheck, check_walking
 
         state = self.state()
+        legs = self._walk_check_legs()
         t0 = time.perf_counter()
+        by_speed = {}
         # building the exported network draws initial weights: keep torch's RNG where training left it
         with tempfile.TemporaryDirectory() as tmp, torch.random.fork_rng(devices=[]):
             export_checkpoint(state, tmp)
-            results = check_walking(tmp, self.env.design_set.legs, WalkCheck())
-        walking = sum(r["walks"] for r in results)
-        error = _mean_tracking_error(results)
-        record = {"update": self.update, "global_step": self.global_step, "walking": walking,
-                  "designs": len(results), "mean_abs_error_mps": round(error, 5),
-                  "seconds": round(time.perf_counter() - t0, 2), "results": results}
+            for v in self.config.walk_check_speeds:
+                by_speed[v] = check_walking(tmp, legs, WalkCheck(speed_mps=v))
+        first = self.config.walk_check_speeds[0]
+        record = {"update": self.update, "global_step": self.global_step,
+                  "walking": sum(r["walks"] for r in by_speed[first]), "designs": len(legs),
+                  "speed_mps": first,
+                  "walking_by_speed": {f"{v:g}": sum(r["walks"] for r in res) for v, res in by_speed.items()},
+                  "mean_abs_error_mps": round(_mean_tracking_error(by_speed), 5),
+                  "seconds": round(time.perf_counter() - t0, 2), "results": by_speed[first],
+                  "results_by_speed": {f"{v:g}": res for v, res in by_speed.items()}}
         path = self.out_dir / WALKS_NAME
         previous = [json.loads(ln) for ln in path.read_text().splitlines() if ln.strip()] if path.exists() else []
-        rank = lambda r: (r["walking"], -_mean_tracking_error(r["results"]))  # noqa: E731
-        best = max((rank(r) for r in previous if r["update"] < self.update), default=(-1, -math.inf))
-        improved = rank(record) > best
+        best = max((walk_rank(r) for r in previous if r["update"] < self.update), default=(-1, -math.inf))
+        improved = walk_rank(record) > best
         with open(path, "a") as fh:
             fh.write(json.dumps(record) + "\n")
         if improved:
             save_checkpoint(self.out_dir / BEST_NAME, state)
         if self.writer is not None:
-            self.writer.add_scalar("walk/designs_walking", walking, self.global_step)
+            for v, n in record["walking_by_speed"].items():
+                self.writer.add_scalar(f"walk/designs_walking_{v}", n, self.global_step)
         if self.console is not None:
             stream = sys.stdout if self.console == "stdout" else self.console
-            print(f"walking check at update {self.update}: {walking} of {len(results)} designs walk"
-                  f", mean |v_x - command| {error:.3f} m/s{' (best so far, kept as ' + BEST_NAME + ')' if improved else ''} "
+            counts = ", ".join(f"{n} at ±{v} m/s" for v, n in record["walking_by_speed"].items())
+            print(f"walking check at update {self.update}: of {len(legs)} designs {counts}"
+                  f", mean |v_x - command| {record['mean_abs_error_mps']:.3f} m/s"
+                  f"{' (best so far, kept as ' + BEST_NAME + ')' if improved else ''} "
                   f"[{record['seconds']:.0f} s]", file=stream, flush=True)
         return record
+
+    def _walk_check_legs(self):
+        if not self.config.walk_check_designs:
+            return self.env.design_set.legs
+        if getattr(self, "_walk_legs", None) is None:
+            from simulate.designs import DesignSet
+            self._walk_legs = DesignSet.from_spec(self.config.walk_check_designs).legs
+        return self._walk_legs
 
     def _log(self, scalars: dict) -> None:
         if self.writer is not None:
@@ -329,13 +355,14 @@ class Trainer:
         done = self.update - start_update
         per_update = (time.perf_counter() - start_time) / max(done, 1)
         eta = _duration((target - self.update) * per_update)
-        frac = self.update / max(self.config.max_updates, 1)
+        frac = done / max(target - start_update, 1)
         bar = "#" * int(20 * frac) + "." * (20 - int(20 * frac))
+        limit = f"{target}" if target == self.config.max_updates else f"{target} (max_updates {self.config.max_updates})"
         self._last_episode.update({k: v for k, v in s.items() if k.startswith("episode/")})
         track = self._last_episode.get("episode/tracking")
         length = self._last_episode.get("episode/length")
         episodes = "no episode ended yet" if track is None else f"ep len {length:.0f} tracking {track:.3f}"
-        print(f"[{bar}] update {self.update}/{self.config.max_updates} | "
+        print(f"[{bar}] update {self.update}/{limit} | "
               f"{s['perf/samples_per_s']:,.0f} samples/s (rollout {s['perf/samples_per_s_rollout']:,.0f}, "
               f"update {s['perf/samples_per_s_update']:,.0f}) | reward {s.get('reward/total', 0.0):.3f}/step "
               f"| {episodes} | area {s['curriculum/area_mean']:.2f} | "
@@ -422,11 +449,17 @@ def merge_resume_config(saved: TrainConfig, requested: TrainConfig | None) -> Tr
     return dataclasses.replace(saved, **changes)
 
 
-def _mean_tracking_error(results: list[dict]) -> float:
-    """Mean |v_x − command| of a walking check over its designs and both commands (+v, −v)."""
-    from .walkcheck import WalkCheck
-    v = WalkCheck().speed_mps
-    return float(np.mean([abs(x - c) for r in results for x, c in zip(r["mean_vx_mps"], (v, -v))]))
+def _mean_tracking_error(by_speed: dict) -> float:
+    """Mean |v_x − command| of a walking check over its speeds, designs and both commands (+v, −v)."""
+    return float(np.mean([abs(x - c) for v, results in by_speed.items() for r in results
+                          for x, c in zip(r["mean_vx_mps"], (v, -v))]))
+
+
+def walk_rank(record: dict) -> tuple:
+    """Order of walking checks: most designs walking over all speeds, then the smallest mean error
+    (records from before several speeds count their one speed)."""
+    walking = record.get("walking_by_speed") or {"": record["walking"]}
+    return (sum(walking.values()), -float(record["mean_abs_error_mps"]))
 
 
 def _duration(seconds: float) -> str:

@@ -1,0 +1,133 @@
+"""The quadruped's mirror symmetries, as signed permutations of observations and actions.
+
+The robot is symmetric about its xz plane (left ↔ right) and its yz plane (front ↔ rear: the front legs
+are the rear legs turned 180° about z, every joint turns about the leg's own y axis with the same
+sign convention). Together with their composition, the half turn about z, these map any state of the
+robot to another state of the same robot, the commands with it. Joint angles keep their sign; legs
+swap; polar vectors (gravity) and pseudovectors (angular velocity) change sign by the rules of a
+reflection. Each map is read off the labels of the observation terms, so it follows the layout:
+
+    element      legs swapped            v_x  w_z   g_x g_y   w_x w_y w_z
+    left-right   fl↔fr, rl↔rr             +    −     +   −     −   +   −
+    front-rear   fl↔rl, fr↔rr             −    −     −   +     +   −   −
+    half turn    fl↔rr, fr↔rl             −    +     −   −     −   −   +
+
+PPO with symmetric data augmentation (as rsl_rl's symmetry option, Mittal et al. 2024; Su et al. 2024)
+adds the mirrored copy of every transition to the update: the mirrored action under the mirrored
+observation has the original's advantage, return and behaviour probability.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from laminate.errors import InputError
+
+LEGS = ("fl", "fr", "rl", "rr")
+ELEMENTS = {  # name: (leg map, sign of v_x, w_z command; g_x, g_y, g_z; w_x, w_y, w_z)
+    "left-right": ({"fl": "fr", "fr": "fl", "rl": "rr", "rr": "rl"},
+                   {"v_x_cmd": 1, "w_z_cmd": -1, "g_x": 1, "g_y": -1, "g_z": 1, "w_x": -1, "w_y": 1, "w_z": -1}),
+    "front-rear": ({"fl": "rl", "rl": "fl", "fr": "rr", "rr": "fr"},
+                   {"v_x_cmd": -1, "w_z_cmd": -1, "g_x": -1, "g_y": 1, "g_z": 1, "w_x": 1, "w_y": -1, "w_z": -1}),
+    "half-turn": ({"fl": "rr", "rr": "fl", "fr": "rl", "rl": "fr"},
+                  {"v_x_cmd": -1, "w_z_cmd": 1, "g_x": -1, "g_y": -1, "g_z": 1, "w_x": -1, "w_y": -1, "w_z": 1}),
+}
+MODES = {"none": (), "left-right": ("left-right",), "full": ("left-right", "front-rear", "half-turn")}
+PER_LEG_TERMS = ("joint_pos", "joint_vel", "last_action")
+UNCHANGED_TERMS = ("design",)
+
+
+@dataclass(frozen=True)
+class SignedPermutation:
+    """y = x[..., index] * sign: one symmetry acting on a flat vector."""
+
+    index: np.ndarray
+    sign: np.ndarray
+
+    def __call__(self, x):
+        if isinstance(x, torch.Tensor):
+            idx = torch.as_tensor(self.index, device=x.device)
+            return x[..., idx] * torch.as_tensor(self.sign, dtype=x.dtype, device=x.device)
+        return np.asarray(x)[..., self.index] * self.sign
+
+
+def _swap_leg(label: str, legs: dict) -> str:
+    parts = label.split("_")  # labels like q_fl_hip, qd_rr_knee, a_fr_hip, fl_knee
+    for i, part in enumerate(parts):
+        if part in legs:
+            return "_".join(parts[:i] + [legs[part]] + parts[i + 1:])
+    raise InputError(f"symmetry: observation label {label!r} names no leg")
+
+
+def _labelled_map(labels: list[str], terms: list[str], element: str) -> SignedPermutation:
+    legs, signs = ELEMENTS[element]
+    position = {lab: i for i, lab in enumerate(labels)}
+    index, sign = np.arange(len(labels)), np.ones(len(labels), dtype=np.float32)
+    for i, (lab, term) in enumerate(zip(labels, terms)):
+        if term in PER_LEG_TERMS:
+            index[i] = position[_swap_leg(lab, legs)]
+        elif term in UNCHANGED_TERMS:
+            continue
+        elif lab in signs:
+            sign[i] = signs[lab]
+        else:
+            raise InputError(f"symmetry: no mirror rule for observation {term}/{lab}")
+    return SignedPermutation(index, sign)
+
+
+def observation_labels(describe: dict) -> tuple[list[str], list[str]]:
+    """(label, term name) of every observation value, in order."""
+    labels, terms = [], []
+    for term in describe["observation"]["terms"]:
+        if len(term["labels"]) != int(term["size"]):
+            raise InputError(f"symmetry: observation term {term['name']} has no label per value")
+        labels += list(term["labels"])
+        terms += [term["name"]] * int(term["size"])
+    return labels, terms
+
+
+@dataclass(frozen=True)
+class Symmetry:
+    """The mirror maps of one mode: (observation map, action map) per group element but the identity."""
+
+    mode: str
+    observation_maps: tuple
+    action_maps: tuple
+
+    @property
+    def copies(self) -> int:
+        """How many samples the update sees per collected one."""
+        return 1 + len(self.observation_maps)
+
+
+def symmetry_for(describe: dict, mode: str) -> Symmetry:
+    """The maps of `mode` (none, left-right or full) for an environment description."""
+    if mode not in MODES:
+        raise InputError(f"symmetry: expected one of {', '.join(MODES)}, got {mode!r}")
+    labels, terms = observation_labels(describe)
+    actions = list(describe["action"]["names"])
+    obs_maps, act_maps = [], []
+    for element in MODES[mode]:
+        obs_maps.append(_labelled_map(labels, terms, element))
+        act_maps.append(_labelled_map(actions, ["last_action"] * len(actions), element))
+    return Symmetry(mode, tuple(obs_maps), tuple(act_maps))
+
+
+def augment_minibatch(mb: dict, symmetry: Symmetry) -> dict:
+    """The minibatch with a mirrored copy per symmetry element appended (see the module docstring)."""
+    if not symmetry.observation_maps:
+        return mb
+    out = {}
+    for key, value in mb.items():
+        if key == "obs":
+            out[key] = torch.cat([value] + [m(value) for m in symmetry.observation_maps])
+        elif key in ("actions", "means"):
+            out[key] = torch.cat([value] + [m(value) for m in symmetry.action_maps])
+        elif key == "stds":
+            out[key] = torch.cat([value] + [m(value).abs() for m in symmetry.action_maps])
+        else:
+            out[key] = torch.cat([value] * symmetry.copies)
+    return out

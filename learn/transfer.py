@@ -1,0 +1,81 @@
+"""Start a run from another run's networks when the design normalisation changes.
+
+The design part of the observation is x_obs = (x − offset)·scale per field, with offset and scale from
+the training set's min and max. A policy trained on a narrow set reads a leg of a wider one on its old
+scale; to train it on the wider set, re-express the first layer so that it computes the same thing
+from the new inputs: with x_old = x_new·(s_old/s_new) + (o_new − o_old)·s_old,
+
+    W_old·x_old + b = (W_old·diag(s_old/s_new))·x_new + (b + W_old·((o_new − o_old)·s_old)).
+
+Exact for every leg whose old design inputs lie inside the observation clip (all legs of the old set).
+Actor and critic alike; everything else (log-std, deeper layers) is copied unchanged.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from laminate.errors import InputError
+
+FIRST_LAYERS = ("actor.0", "critic.0")
+
+
+def design_term(describe: dict) -> tuple[slice, np.ndarray, np.ndarray]:
+    """(columns, offset, scale) of the design term in an environment description's observation."""
+    start = 0
+    for term in describe["observation"]["terms"]:
+        size = int(term["size"])
+        if term["name"] == "design":
+            offset = np.broadcast_to(np.asarray(term["offset"], dtype=float), (size,)).copy()
+            scale = np.broadcast_to(np.asarray(term["scale"], dtype=float), (size,)).copy()
+            return slice(start, start + size), offset, scale
+        start += size
+    raise InputError("init_from: the observation has no design term")
+
+
+def renormalise_first_layers(policy_state: dict, old: dict, new: dict) -> dict:
+    """A copy of an ActorCritic state dict whose first layers read the design term of `new` (an
+    environment description) as the original read that of `old`."""
+    cols, o_old, s_old = design_term(old)
+    cols_new, o_new, s_new = design_term(new)
+    if (cols.start, cols.stop) != (cols_new.start, cols_new.stop):
+        raise InputError("init_from: the observation layouts differ; cannot carry the networks over")
+    if np.any((s_new == 0) & (s_old != 0)):
+        raise InputError("init_from: a design field constant in the new set varies in the old one")
+    ratio = np.where(s_new != 0, s_old / np.where(s_new != 0, s_new, 1.0), 0.0)
+    shift = (o_new - o_old) * s_old
+    state = {k: v.detach().clone() for k, v in policy_state.items()}
+    for layer in FIRST_LAYERS:
+        w, b = state[f"{layer}.weight"].double(), state[f"{layer}.bias"].double()
+        wd = w[:, cols]
+        b = b + wd @ torch.as_tensor(shift, dtype=torch.float64)
+        w[:, cols] = wd * torch.as_tensor(ratio, dtype=torch.float64)[None, :]
+        state[f"{layer}.weight"] = w.to(policy_state[f"{layer}.weight"].dtype)
+        state[f"{layer}.bias"] = b.to(policy_state[f"{layer}.bias"].dtype)
+    return state
+
+
+def load_initial_networks(source: str | Path, new_describe: dict, obs_dim: int, act_dim: int,
+                          hidden_sizes: tuple) -> dict:
+    """The networks of a checkpoint (file or run folder), re-expressed for this run's normalisation."""
+    from .checkpoint import CHECKPOINT_NAME, load_checkpoint
+
+    path = Path(source).expanduser()
+    if path.is_dir():
+        path = path / CHECKPOINT_NAME
+    if not path.is_file():
+        raise InputError(f"init_from: {source} is not a checkpoint file or a run folder with {CHECKPOINT_NAME}")
+    ck = load_checkpoint(path)
+    if (ck.get("obs_dim"), ck.get("act_dim")) != (obs_dim, act_dim):
+        raise InputError(f"init_from: {path} has obs {ck.get('obs_dim')} / actions {ck.get('act_dim')}, "
+                         f"this run has {obs_dim} / {act_dim}")
+    saved_hidden = tuple(int(h) for h in ck["config"].get("hidden_sizes", ()))
+    if saved_hidden != tuple(hidden_sizes):
+        raise InputError(f"init_from: {path} has hidden sizes {list(saved_hidden)}, this run {list(hidden_sizes)}")
+    old_describe = ck.get("environment") or {}
+    if "observation" not in old_describe:
+        raise InputError(f"init_from: {path} does not record its observation layout")
+    return renormalise_first_layers(ck["policy"], old_describe, new_describe)

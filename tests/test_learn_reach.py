@@ -1,0 +1,94 @@
+"""Training over a wider design set from an earlier run, with mirrored transitions; the walking check
+at several speeds and yaw rates (`legs walk --speeds`), during training and from the command line."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from laminate.cli import main
+from learn.config import TrainConfig, apply_overrides
+from learn.curves import plot_curves, read_walks
+from learn.train import Trainer, walk_rank
+
+TINY = TrainConfig(task="locomotion", designs="", num_envs=4, num_steps=8, max_updates=2, hidden_sizes=(32, 32),
+                   num_delegates=2, checkpoint_every=1, torch_threads=1, seed=0)
+
+
+@pytest.fixture(scope="module")
+def source_run(tmp_path_factory):
+    run = tmp_path_factory.mktemp("source")
+    trainer = Trainer(TINY, run, console=None, tensorboard=False)
+    trainer.run()
+    trainer.close()
+    return run, trainer
+
+
+def test_a_run_on_a_wider_set_starts_from_the_earlier_networks(source_run, tmp_path):
+    """init_from: the new run's first update starts from the source run's networks, re-expressed for
+    its own design normalisation (the example legs → a spread of the whole space), mirrored in its update."""
+    run, source = source_run
+    config = dataclasses.replace(TINY, designs="space:3", init_from=str(run), symmetry="full", max_updates=1,
+                                 walk_check_every=1, walk_check_designs="space:2", walk_check_speeds=(0.2, 0.4))
+    t = Trainer(config, tmp_path / "wide", console=None, tensorboard=False)
+    from learn.transfer import renormalise_first_layers
+    from learn.train import describe_env
+    expected = renormalise_first_layers(source.policy.state_dict(), describe_env(source.env), describe_env(t.env))
+    for k, v in expected.items():
+        assert torch.allclose(t.policy.state_dict()[k], v), k
+    assert not torch.allclose(expected["actor.0.weight"], source.policy.state_dict()["actor.0.weight"])
+    t.run()
+    t.close()
+    last = json.loads((tmp_path / "wide" / "metrics.jsonl").read_text().splitlines()[-1])
+    assert last["train/kl_mirrored"] > 0 and np.isfinite(last["train/kl"])
+    walks = read_walks(tmp_path / "wide")
+    assert walks[-1]["designs"] == 2 and set(walks[-1]["walking_by_speed"]) == {"0.2", "0.4"}
+    assert walks[-1]["walking"] == walks[-1]["walking_by_speed"]["0.2"]
+    assert plot_curves(tmp_path / "wide", tmp_path / "c.png").read_bytes()[:4] == b"\x89PNG"
+    # a resumed run keeps its settings; only the walking check's designs and speeds may change
+    saved = TrainConfig.from_dict(json.loads((tmp_path / "wide" / "config.json").read_text()))
+    assert saved.walk_check_speeds == (0.2, 0.4) and saved.symmetry == "full" and saved.init_from == str(run)
+
+
+def test_symmetry_and_speed_settings_are_checked():
+    from laminate.errors import InputError
+    with pytest.raises(InputError, match="symmetry: expected one of none, left-right, full"):
+        apply_overrides(TINY, ["symmetry=mirror"])
+    with pytest.raises(InputError, match="walk_check_speeds"):
+        apply_overrides(TINY, ["walk_check_speeds=0.2,-1"])
+    assert apply_overrides(TINY, ["walk_check_speeds=0.2,0.4,0.6"]).walk_check_speeds == (0.2, 0.4, 0.6)
+    with pytest.raises(InputError, match="init_from"):
+        Trainer(dataclasses.replace(TINY, init_from="/nonexistent/run"), "/tmp/never-made-run-x", console=None)
+
+
+def test_walk_rank_counts_every_speed_then_the_error():
+    one = {"walking": 3, "mean_abs_error_mps": 0.05}
+    two = {"walking": 3, "walking_by_speed": {"0.2": 3, "0.4": 1}, "mean_abs_error_mps": 0.09}
+    assert walk_rank(two) > walk_rank(one)
+    assert walk_rank({**one, "mean_abs_error_mps": 0.01}) > walk_rank(one)
+
+
+def test_legs_walk_speeds_checks_each_speed_and_yaw_rate(source_run, capsys):
+    run, _ = source_run
+    rc = main(["walk", str(run), "--designs", "space:2", "--speeds", "0.2,0.4", "--yaw-rates", "0.2",
+               "--duration", "0.2", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["designs"] == 2
+    assert [s["speed_mps"] for s in out["speeds"]] == [0.2, 0.4] and [y["yaw_rad_s"] for y in out["yaw_rates"]] == [0.2]
+    for s in out["speeds"]:
+        assert s["walking"] == sum(r["walks"] for r in s["results"]) and len(s["results"]) == 2
+        assert all(len(r["mean_vx_mps"]) == 2 for r in s["results"])
+    y = out["yaw_rates"][0]
+    assert y["turning"] == sum(r["turns"] for r in y["results"]) and len(y["results"][0]["mean_wz_rad_s"]) == 2
+    # a tiny untrained policy cannot make 3 of 2 designs walk: --require sets the exit status
+    assert main(["walk", str(run), "--designs", "space:2", "--speeds", "0.2", "--yaw-rates", "",
+                 "--duration", "0.2", "--require", "3"]) == 1
+    table = capsys.readouterr().out
+    assert "±0.2 m/s:" in table and "of 2 designs walk both ways" in table and "rad/s:" not in table
+    for bad, msg in ((["--speeds", "0.2,x"], "--speeds: expected comma-separated numbers > 0"),
+                     (["--speeds", "0"], "--speeds: expected"),
+                     (["--speeds", "0.2", "--yaw-tolerance", "0"], "--yaw-tolerance: must be")):
+        assert main(["walk", str(run), *bad]) == 2
+        assert msg in capsys.readouterr().err
