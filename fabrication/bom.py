@@ -38,7 +38,7 @@ CATALOGUE = {
                           "lot", 1.0, "Structures"),
 }
 
-BODY_PLATES_M = (0.1305, 0.030, 2)  # platform.md: top and bottom plate, cut from the stiffener sheet
+BODY_PLATES_M = (0.1305, 0.030, 2)  # docs/robot-and-simulation.md: top and bottom plate, cut from the stiffener sheet
 PART_BY_ROLE = {"structure": "Fiberglass", "hinge": "Polyester", "adhesive": "Adhesive"}
 
 

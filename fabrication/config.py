@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from laminate.errors import InputError
 
-# Epilog Fusion M2 40 engraving area, 40" x 28" (fabrication.md; check your unit's manual).
+# Epilog Fusion M2 40 engraving area, 40" x 28" (docs/fabrication.md; check your unit's manual).
 EPILOG_FUSION_M2_40_M = (1016e-3, 711e-3)
 
 

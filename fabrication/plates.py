@@ -1,9 +1,9 @@
 """Cut files that are not leg layers: the robot's two body plates and the jig plate that
 registers the laminated panel for the release cut.
 
-Body plates (platform.md: top and bottom plate, 130.5 x 30 mm, from the stiffener sheet):
+Body plates (docs/robot-and-simulation.md: top and bottom plate, 130.5 x 30 mm, from the stiffener sheet):
 outlines cut, the hip servos' footprints and the body centre engraved as placing marks. The
-platform data gives no hole pattern for the servos' brackets, MCU or battery, so none is cut.
+body data gives no hole pattern for the servos' brackets, MCU or battery, so none is cut.
 
 Jig plate: a plate the size of the panel with press-fit holes for dowel pins at the panel's
 pin positions. Cut it on the laser bed and leave it there: its holes are in the cut files'
@@ -21,7 +21,7 @@ from shapely.geometry import Point, box
 from .holes import hole_d
 from .sheet import _label_rings, _rings
 
-BODY_PLATE_M = (0.1305, 0.030)  # platform.md
+BODY_PLATE_M = (0.1305, 0.030)  # docs/robot-and-simulation.md
 BODY_PLATE_NAMES = ("top plate", "bottom plate")
 HIP_SERVO_FOOTPRINTS_M = tuple(((sx * 0.0575, sy * 0.0115), (0.034, 0.023)) for sx in (1, -1) for sy in (1, -1))
 PLATE_OPERATIONS = {"ENGRAVE_LABEL": 7, "CUT_INNER": 3, "CUT_OUTER": 1}

@@ -119,7 +119,7 @@ def total_link_length(batch: LegBatch, shapes: np.ndarray, constants: LegConstan
         cost = cost + batch.parallel_coupler_length + constants.prbm_gamma * shapes[:, 6] + np.abs(batch.points["h"][:, 0])
     else:
         # The published design set scores a leg without parallel spring with l_cd in place of
-        # |a-j| (leg-test-vectors.json pins this); kept so our optima match theirs.
+        # |a-j| (tests/data/leg_vectors.json pins this); kept so our optima match theirs.
         cost = cost + shapes[:, 2]
     return cost
 

@@ -22,7 +22,7 @@ DESIGN_FIELDS = ("travel_offset", "travel_length", "input_range", "parallel_stif
 SHAPE_FIELDS = ("l_ab", "l_bc", "l_cd", "l_ad", "l_be", "crank_offset", "l_ps", "l_ss")
 MAX_LEG_LENGTH_M = 0.14
 
-# Optimiser bounds of the shape variables (leg-model.md).
+# Optimiser bounds of the shape variables (docs/leg-model.md).
 SHAPE_BOUNDS = (
     (0.02, 0.1),
     (0.02, 0.1),

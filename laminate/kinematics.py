@@ -14,7 +14,7 @@ import numpy as np
 from .materials import DEFAULT_CONSTANTS, LegConstants
 from .prbm import torsion_stiffness
 
-# Links in the order of leg-model.md; the three of the parallel spring are dropped when k_p = 0.
+# Links in the order of docs/leg-model.md; the three of the parallel spring are dropped when k_p = 0.
 LINKS = (("a", "f"), ("f", "g"), ("g", "h"), ("a", "h"), ("a", "j"),
          ("a", "b"), ("b", "c"), ("c", "d"), ("a", "d"), ("b", "e"))
 PARALLEL_SPRING_LINKS = (("f", "g"), ("g", "h"), ("a", "h"))

@@ -11,7 +11,7 @@ width runs along z, their thickness lies in the sagittal plane, which is what le
 flexures bend in that plane), so z is measured from the strips' bottom edge, the edge of
 the cut laminate that lies on the sagittal reference plane z = 0: strips span
 0 <= z <= spring width, their mid-plane is `LAMINATE_MID_PLANE_Z_M`. The femur plate lies
-flat in the sagittal plane at `FEMUR_PLATE_Z_M` (platform.md: 15.65 mm from the leg's
+flat in the sagittal plane at `FEMUR_PLATE_Z_M` (docs/robot-and-simulation.md: 15.65 mm from the leg's
 mid-plane, towards the knee servo).
 
 Bodies (laminate/parts.py): "a-b" crank, "a-d" ground, "c-d" rocker, "b-c" coupler with the
@@ -34,8 +34,8 @@ from .materials import DEFAULT_CONSTANTS, LayerStack
 
 SPRING_WIDTH_M = DEFAULT_CONSTANTS.spring_width_m
 LAMINATE_MID_PLANE_Z_M = SPRING_WIDTH_M / 2
-FEMUR_PLATE_OFFSET_M = 15.65e-3  # femur plate mid-plane from the leg's mid-plane (platform.md)
-KNEE_SERVO_OFFSET_M = 28e-3  # knee servo centre from the leg's mid-plane (platform.md)
+FEMUR_PLATE_OFFSET_M = 15.65e-3  # femur plate mid-plane from the leg's mid-plane (docs/robot-and-simulation.md)
+KNEE_SERVO_OFFSET_M = 28e-3  # knee servo centre from the leg's mid-plane (docs/robot-and-simulation.md)
 FEMUR_PLATE_Z_M = LAMINATE_MID_PLANE_Z_M + FEMUR_PLATE_OFFSET_M
 KNEE_SERVO_Z_M = LAMINATE_MID_PLANE_Z_M + KNEE_SERVO_OFFSET_M
 

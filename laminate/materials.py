@@ -238,7 +238,7 @@ def load_stack(spec: str | None) -> LayerStack:
 
 @dataclass(frozen=True)
 class LegConstants:
-    """Fixed numbers of the leg model (leg-model.md), SI. Thicknesses and modulus are read from
+    """Fixed numbers of the leg model (docs/leg-model.md), SI. Thicknesses and modulus are read from
     `stack` (properties, never copies); the rest is the leg's geometry and the PRBM."""
 
     stack: LayerStack = field(default_factory=paper_stack)

@@ -61,7 +61,7 @@ class PartsConfig:
     """Dimensions of the flat patterns that the leg model leaves open (SI). Check the servo
     and horn figures against your parts' drawings before cutting."""
 
-    femur_width_m: float = 16e-3  # platform.md
+    femur_width_m: float = 16e-3  # docs/robot-and-simulation.md
     screw_hole_d_m: float = 2.2e-3  # M2 clearance
     hinge_strain_limit: float = 0.03  # polyester bending strain allowed at the fold
     min_hinge_gap_m: float = 0.6e-3  # narrowest slot worth cutting

@@ -1,4 +1,4 @@
-"""PRBM check of a leg's flexible links (and hinges) before anything is cut.
+"""PRBM check of a leg's flexible links (and hinges) before anything is cut (docs/fabrication.md).
 
 For each flexible link: its PRBM torsion stiffness k = γ·K_Θ·E·I/l, the worst torque T it
 carries, the pseudo-rigid angle Θ = T/k, the root bending moment and stress, and the safety
@@ -36,7 +36,7 @@ from .errors import InputError
 from .materials import LayerStack
 from .prbm import root_bending_stress, torsion_stiffness
 
-SERVO_MAX_TORQUE_NM = 0.577189  # platform.md: identified max output torque of the XC330-T181-T
+SERVO_MAX_TORQUE_NM = 0.577189  # docs/robot-and-simulation.md: identified max output torque of the XC330-T181-T
 GRAVITY_M_S2 = 9.81
 LOADS_FORMAT = "legs-flexure-loads/1"  # what `legs sim loads` writes (simulate/loads.py)
 
@@ -48,7 +48,7 @@ class PrbmLimits:
     max_parallel_joint_torque_nm: float = 0.1  # the paper's flexure-yield constraint
     servo_torque_nm: float = SERVO_MAX_TORQUE_NM
     hinge_strain_limit: float = 0.03  # polyester bending strain at the fold
-    robot_mass_kg: float = 0.5  # platform.md: 0.45 to 0.5 kg with legs (the heavier end)
+    robot_mass_kg: float = 0.5  # docs/robot-and-simulation.md: 0.45 to 0.5 kg with legs (the heavier end)
     # The cut plan lays every fiberglass sheet with its lengthwise direction along the panel's x axis, and
     # every strip is nested along x, so a flexure bends with the sheet's lengthwise strength. False: the
     # weaker crosswise value (for sheets cut without regard to direction).

@@ -1,6 +1,6 @@
 """A design set: the legs one environment batch trains on, and the min/max that normalise the design vector.
 
-The normalisation bounds default to the set's own per-field min and max (platform.md); they can be
+The normalisation bounds default to the set's own per-field min and max (docs/robot-and-simulation.md); they can be
 given explicitly so a policy trained on one set reads another set's designs on the same scale.
 Every leg is checked when the set is made: a leg that does not close, or fails a constraint of
 the leg model, raises InputError before anything is compiled or simulated.

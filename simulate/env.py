@@ -9,9 +9,9 @@ by one (copy the design's model, write its randomised fields).
 
 Per step, for env i:
   action a (8) in [-1, 1] -> desired joint angles 0.5·a + q_offset -> 5 physics steps ->
-  rewards (platform.md; velocity, torque and power averaged over the 5 physics steps) ->
+  rewards (docs/robot-and-simulation.md; velocity, torque and power averaged over the 5 physics steps) ->
   sensor frame (q, q̇, gravity in body frame, gyro) into the latency ring -> delayed + noisy
-  sensors -> observation (simulate.observation, platform.md's 37 values).
+  sensors -> observation (simulate.observation, the 37 values of docs/robot-and-simulation.md).
 Terminated = simulation instability (non-finite state, a MuJoCo warning that stopped the
 rollout, runaway speeds); truncated = time limit or leaving the terrain. info["final_obs"] holds
 the last observation of every episode that ended; the returned row is already the next episode's.
@@ -72,7 +72,7 @@ def _nested(name: str, value, kind):
 
 @dataclass(frozen=True)
 class EnvConfig:
-    """Everything of the environment that is not the design set (defaults: platform.md)."""
+    """Everything of the environment that is not the design set (defaults: docs/robot-and-simulation.md)."""
 
     num_envs: int = 1024
     episode_s: float = 5.0

@@ -14,8 +14,9 @@ from laminate.errors import InputError
 
 def register(simsub) -> None:
     p = simsub.add_parser("env", help="run the batched training environment with a scripted trot and summarise",
-                          description="Step LocomotionEnv (N robots, randomised, platform.md rewards) with an "
-                                      "open-loop trot; print reward terms, episodes and throughput.")
+                          description="Step LocomotionEnv (N robots, randomised, the rewards of "
+                                      "docs/robot-and-simulation.md) with an open-loop trot; print reward terms, "
+                                      "episodes and throughput.")
     _design_arguments(p)
     p.add_argument("--envs", type=int, default=64, help="number of environments (default 64)")
     p.add_argument("--seconds", type=float, default=1.0, help="simulated seconds (default 1)")
@@ -27,8 +28,8 @@ def register(simsub) -> None:
     p.set_defaults(func=_run_env)
 
     p = simsub.add_parser("obs", help="write the observation description (JSON) of a design set",
-                          description="The 37-value observation of platform.md as data (order, scales, "
-                                      "offsets, clip) for the robot runtime.")
+                          description="The 37-value observation (docs/robot-and-simulation.md) as data (order, "
+                                      "scales, offsets, clip) for the robot runtime.")
     _design_arguments(p)
     p.add_argument("--out", required=True, help="output .json file")
     p.set_defaults(func=_write_obs)

@@ -74,7 +74,7 @@ from .terrain import TerrainConfig, heightfield_heights, tilted_gravity
 
 GRAVITY_M_S2 = 9.81
 
-# Body parts (platform.md): name -> (full size, position, mass).
+# Body parts (docs/robot-and-simulation.md): name -> (full size, position, mass).
 BODY_PARTS = (
     ("top_plate", (0.1305, 0.030, 0.0017), (0.0, 0.0, 0.01285), 0.012),
     ("bottom_plate", (0.1305, 0.030, 0.0017), (0.0, 0.0, -0.01285), 0.012),
@@ -110,7 +110,7 @@ PASSIVE_JOINTS = ("series", "coupler", "rocker", "ps_coupler", "parallel")
 
 @dataclass(frozen=True)
 class RobotConfig:
-    """Everything of a model that is not the leg design. Defaults follow platform.md."""
+    """Everything of a model that is not the leg design. Defaults: docs/robot-and-simulation.md."""
 
     servo: ServoParams = SERVO_NOMINAL
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
@@ -226,7 +226,7 @@ def _box_leg_parts(leg: Leg) -> dict:
     w = c.spring_width_m
     stiffener = c.stack.stiffener
     rigid_t = c.laminate_thickness_m + stiffener.thickness_m
-    density = stiffener.material.density_kg_m3  # fiberglass (platform.md: 1820 kg/m³)
+    density = stiffener.material.density_kg_m3  # fiberglass (docs/robot-and-simulation.md: 1820 kg/m³)
     plate_t = stiffener.thickness_m  # the femur plate is cut from the stiffener sheet
     out = {}
     for p0n, p1n in leg.links:
@@ -261,7 +261,7 @@ def leg_mass_parts(leg: Leg) -> tuple[dict, str]:
 
     Source "laminate.mass": the real cut outlines (laminate.mass.leg_mass_properties). Where
     that module is missing or cannot make the parts of this leg, source "box": `_box_leg_parts`.
-    The knee servo is not a leg part; `_add_leg` adds it (platform.md). Cached per
+    The knee servo is not a leg part; `_add_leg` adds it (docs/robot-and-simulation.md). Cached per
     (design, shape, constants): the outlines take ~0.3 s per leg.
     """
     key = (leg.design, leg.shape, leg.constants)
@@ -822,7 +822,7 @@ def total_mass_kg(model: mujoco.MjModel) -> float:
 
 
 def parts_mass_kg(leg_or_legs) -> float:
-    """Sum of the robot's parts from the parts lists (platform.md body + every leg's table)."""
+    """Sum of the robot's parts from the parts lists (the body of docs/robot-and-simulation.md + every leg's table)."""
     legs = _as_legs(leg_or_legs)
     body = sum(p[3] for p in BODY_PARTS)
     return body + sum(KNEE_SERVO_MASS_KG + sum(link_mass_table(leg).values()) for leg in legs.values())

@@ -5,7 +5,7 @@ runtime builds exactly the vector the policy was trained on: obs = clip((x - off
 A term's offset is a constant vector, optionally plus a per-environment offset supplied at build
 time by name (the knees' q_offset = θ_faf'/2 differs from design to design).
 
-Layout of platform.md (37 values): command [v_x·2, w_z·0.25]; joint angles q − q_offset ×1;
+Layout (docs/robot-and-simulation.md, 37 values): command [v_x·2, w_z·0.25]; joint angles q − q_offset ×1;
 joint velocities ×0.05; gravity direction in the body frame; body angular velocity ×0.25;
 last action; design vector scaled to [−1, 1] by the min and max of the design set; all clipped to ±3.
 Joint order (hip, knee) for front-left, front-right, rear-left, rear-right.
@@ -217,7 +217,7 @@ def design_normalisation(lo: Sequence[float], hi: Sequence[float]) -> tuple[tupl
 
 
 def platform_spec(design_min: Sequence[float], design_max: Sequence[float], clip: float = 3.0) -> ObservationSpec:
-    """The 37-value observation of platform.md for a design set with the given per-field min and max."""
+    """The 37-value observation (docs/robot-and-simulation.md) for a design set with the given per-field min and max."""
     d_offset, d_scale = design_normalisation(design_min, design_max)
     joints = JOINT_NAMES
     return ObservationSpec((

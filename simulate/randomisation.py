@@ -1,4 +1,4 @@
-"""Domain randomisation and sensor noise of platform.md: ranges as frozen values, sampled per episode.
+"""Domain randomisation and sensor noise (docs/robot-and-simulation.md): ranges as frozen values, sampled per episode.
 
 Ranges are validated when they are made (min > max, negative friction, non-positive scales raise
 InputError), so an impossible configuration fails before any simulation starts. Sampling is

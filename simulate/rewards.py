@@ -1,4 +1,5 @@
-"""Reward terms of platform.md, vectorised over environments: each weighted term clipped to ±3, then summed.
+"""Reward terms (docs/robot-and-simulation.md), vectorised over environments: each weighted term clipped
+to ±3, then summed.
 
 Every term is a pure function of (N, ...) arrays in SI units so it can be tested on hand-made
 states. The unweighted velocity-tracking value exp(−25·(Δv_x² + Δw_z²)) is what the curriculum and
@@ -19,7 +20,7 @@ TRACKING_SHARPNESS = 25.0
 
 @dataclass(frozen=True)
 class RewardWeights:
-    """Weight of each term (platform.md); a weight of 0 switches the term off."""
+    """Weight of each term (docs/robot-and-simulation.md); a weight of 0 switches the term off."""
 
     velocity_tracking: float = 2.0
     roll_pitch: float = -10.0
@@ -125,7 +126,7 @@ def combine(raw: dict, weights: RewardWeights) -> RewardResult:
 def compute(*, v_x, w_z, command, floor_normal_body, hip_mean_rad, knee_rad, input_range_rad,
             self_collision_count, action, previous_action, dt_s, torque_nm, joint_vel,
             weights: RewardWeights) -> RewardResult:
-    """All terms of platform.md from one policy step's quantities; see the term functions for units."""
+    """All reward terms from one policy step's quantities; see the term functions for units."""
     raw = {
         "velocity_tracking": velocity_tracking(v_x, w_z, command),
         "roll_pitch": roll_pitch(floor_normal_body),

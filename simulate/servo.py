@@ -1,7 +1,7 @@
 """The lumped servo model (motor, gearbox and internal position PID) of the XC330-T181-T.
 
 The servo is an inertia-spring-damper driven by a desired angle with a torque limit and
-static friction (platform.md, identified on the real servo). `ServoParams` holds one set of
+static friction (docs/robot-and-simulation.md, identified on the real servo). `ServoParams` holds one set of
 values; `SERVO_NOMINAL` the identified ones and `SERVO_RANDOMISATION` the ranges the
 training randomises them in (x0.9 to x1.1).
 
@@ -59,7 +59,7 @@ class ServoParams:
 
 @dataclass(frozen=True)
 class ServoRandomisation:
-    """Per-episode uniform ranges (low, high) of every servo term (platform.md: x0.9 to x1.1)."""
+    """Per-episode uniform ranges (low, high) of every servo term (docs/robot-and-simulation.md: x0.9 to x1.1)."""
 
     kp_nm_per_rad: tuple = (1.64, 2.00)
     damping_nms_per_rad: tuple = (0.0457, 0.0559)

@@ -1,6 +1,6 @@
 """Cheap terrain: floor tilt as a rotated gravity vector, roughness as a small coarse heightfield.
 
-platform.md randomises the floor per episode: roll and pitch within +-0.0873 rad, uniform
+The floor is randomised per episode (docs/robot-and-simulation.md): roll and pitch within +-0.0873 rad, uniform
 random heights 0 to 0.01 m, friction 0.4 to 1.0. A 500x500 heightfield made the published
 model about 3x slower, so here:
 

@@ -12,7 +12,7 @@ DATA = Path(__file__).resolve().parent / "data"
 
 @pytest.fixture(scope="session")
 def test_vectors():
-    return json.loads((DATA / "leg-test-vectors.json").read_text())["cases"]
+    return json.loads((DATA / "leg_vectors.json").read_text())["cases"]
 
 
 def run_legs(*args, cwd=None, timeout=600):

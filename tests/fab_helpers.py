@@ -10,7 +10,7 @@ import numpy as np
 
 from laminate import Design, Shape, evaluate
 
-VECTORS = Path(__file__).resolve().parent / "data" / "leg-test-vectors.json"
+VECTORS = Path(__file__).resolve().parent / "data" / "leg_vectors.json"
 KNOWN_DESIGN = Design(0.04, 0.04, 0.5, 0.1, 1.0)
 KNOWN_SHAPE = Shape(0.06039, 0.02004, 0.03461, 0.04566, 0.03782, -0.88251, 0.02719, 0.01083)
 

@@ -1,4 +1,4 @@
-"""Each reward term of platform.md on hand-made states, weights, and the ±3 clip per weighted term."""
+"""Each reward term (docs/robot-and-simulation.md) on hand-made states, weights, and the ±3 clip per weighted term."""
 
 import math
 

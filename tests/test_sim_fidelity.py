@@ -161,7 +161,7 @@ def test_total_mass_is_sum_of_parts():
         leg_parts = sum(p.mass_kg for p in leg_mass_properties(leg).values())
         parts = sum(p[3] for p in BODY_PARTS) + 4 * (KNEE_SERVO_MASS_KG + leg_parts)
         assert abs(total_mass_kg(model) / parts - 1) < 0.01
-        assert 0.4 < total_mass_kg(model) < 0.55  # platform.md: ~0.45 to 0.5 kg with legs
+        assert 0.4 < total_mass_kg(model) < 0.55  # docs/robot-and-simulation.md: ~0.45 to 0.5 kg with legs
 
 
 def test_random_actions_on_twenty_designs_stay_stable():

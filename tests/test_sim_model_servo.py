@@ -1,4 +1,5 @@
-"""Servo model and floor terms: where they live in the MjModel and that they act as platform.md says."""
+"""Servo model and floor terms: where they live in the MjModel and that they act as
+docs/robot-and-simulation.md says."""
 
 from __future__ import annotations
 

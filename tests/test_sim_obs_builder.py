@@ -1,4 +1,5 @@
-"""Observation builder: platform.md's 37-value layout, scales, offsets, clip, and its JSON description."""
+"""Observation builder: the 37-value layout of docs/robot-and-simulation.md, scales, offsets, clip, and its
+JSON description."""
 
 import json
 

@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 from laminate import Design, Shape, evaluate  # noqa: E402
 from fabrication.build import build_outputs, write_outputs  # noqa: E402
 
-VECTORS = ROOT / "tests" / "data" / "leg-test-vectors.json"
+VECTORS = ROOT / "tests" / "data" / "leg_vectors.json"
 
 
 def timed(fn):
