@@ -15,8 +15,10 @@ def register(sub) -> None:
     p = sub.add_parser("train", help="train the design-aware locomotion policy (PPO + command curriculum)")
     p.add_argument("--preset", default="quick",
                    help="quick (2-core CPU), paper (Table 4) or a JSON file of settings (default quick)")
-    p.add_argument("--out", required=True, metavar="DIR", help="run folder: checkpoint, TensorBoard logs, metrics")
-    p.add_argument("--resume", action="store_true", help="continue the run in DIR from its last checkpoint")
+    p.add_argument("--out", required=True, metavar="DIR", help="run folder (created; one process at a time): "
+                   "checkpoint, TensorBoard logs, metrics")
+    p.add_argument("--resume", action="store_true", help="continue the run in DIR from its last checkpoint "
+                   "(SIGTERM or Ctrl-C saves one after the current update)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a setting (repeatable), e.g. --set num_envs=64 --set env.NAME=VALUE")
     p.add_argument("--updates", type=int, default=None, metavar="N",
@@ -25,25 +27,33 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("curves", help="plot a training run's curves (reward, tracking, curriculum, PPO) to a PNG")
-    p.add_argument("run", metavar="RUN_DIR")
-    p.add_argument("--out", required=True, metavar="FILE.png")
+    p.add_argument("run", metavar="RUN_DIR", help="a `legs train` run folder (its metrics.jsonl)")
+    p.add_argument("--out", required=True, metavar="FILE.png", help="the figure to write (required)")
     p.add_argument("--until", type=int, default=None, metavar="UPDATE",
-                   help="plot updates up to this one only (e.g. the update a policy was exported at)")
+                   help="plot updates up to this one only, e.g. the update a policy was exported at "
+                        "(default: all)")
     p.set_defaults(func=cmd_curves)
 
     p = sub.add_parser("export", help="export a checkpoint's policy: ONNX, TorchScript and contract.json")
     p.add_argument("checkpoint", metavar="CHECKPOINT",
                    help="checkpoint file or run folder, or 'shipped' for the policy that ships with the package")
-    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="folder to write policy.onnx, policy.pt and contract.json into (created; required)")
     p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("play", help="run a policy on one leg design in the viewer, or write a video")
     p.add_argument("policy", metavar="CHECKPOINT_OR_DIR", help="checkpoint, run folder, exported folder or 'shipped'")
     add_leg_arguments(p)
-    p.add_argument("--vx", type=float, default=0.0, help="commanded forward velocity (m/s)")
-    p.add_argument("--wz", type=float, default=0.0, help="commanded yaw rate (rad/s)")
-    p.add_argument("--duration", type=float, default=5.0, help="seconds to run (default 5)")
-    p.add_argument("--video", metavar="FILE.mp4", default=None, help="write a video instead of opening the viewer")
+    p.add_argument("--vx", type=float, default=0.0, metavar="M_PER_S",
+                   help="commanded forward velocity in m/s (default 0: stand)")
+    p.add_argument("--wz", type=float, default=0.0, metavar="RAD_PER_S", help="commanded yaw rate in rad/s (default 0)")
+    p.add_argument("--duration", type=float, default=5.0, metavar="SECONDS",
+                   help="simulated seconds to run (default 5)")
+    p.add_argument("--video", metavar="FILE.mp4", default=None,
+                   help="write a video instead of opening the viewer (default: the viewer, which needs a display); "
+                        "progress goes to stderr")
+    from simulate.commands import add_camera_argument
+    add_camera_argument(p)
     p.set_defaults(func=cmd_play)
 
     from .walkcheck import register as register_walk

@@ -79,7 +79,7 @@ def play(args) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         folder = policy_folder(args.policy, Path(tmp))
         if video is not None:
-            result = _record(model, folder, values, command, args.duration, video)
+            result = _record(model, folder, values, command, args.duration, video, getattr(args, "camera", "follow"))
         else:
             result = _view(model, folder, values, command, args.duration)
     print(json.dumps(dict(result, leg=resolved.report)))
@@ -108,36 +108,52 @@ def offscreen_renderer(model, height: int, width: int):
         raise InputError(f"--video: no OpenGL for off-screen rendering ({e}); set MUJOCO_GL=egl or osmesa") from None
 
 
-def _record(model, folder, design, command, duration_s, path: Path) -> dict:
+def _record(model, folder, design, command, duration_s, path: Path, camera_kind: str = "follow") -> dict:
+    """Walk the policy and film it at VIDEO_FPS into `path` (atomically: a finished file or none),
+    with frames rendered / total, rate and ETA on stderr."""
     import imageio.v2 as imageio
     import mujoco
+
+    from simulate.viewer import FrameProgress, video_camera
 
     from .runner import walk
 
     renderer = offscreen_renderer(model, *VIDEO_SIZE)
-    camera = mujoco.MjvCamera()
-    camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-    camera.trackbodyid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "body")
-    camera.distance, camera.elevation, camera.azimuth = 0.6, -20.0, 120.0
-    every = None
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "body")
+    substeps = _substeps(folder, model)
+    every = max(1, int(round(1.0 / (VIDEO_FPS * model.opt.timestep * substeps))))
+    steps = int(round(duration_s * load_rate(folder)))
+    total = -(-steps // every)  # frames at steps 0, every, 2 every, ... below steps
+    progress = FrameProgress()
+    camera, frames = None, 0
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".mp4")
     os.close(fd)
+    writer = None
     try:
         writer = imageio.get_writer(tmp, fps=VIDEO_FPS, codec="libx264", quality=7, macro_block_size=16)
 
         def frame(data, step):
-            nonlocal every
-            if every is None:
-                every = max(1, int(round(1.0 / (VIDEO_FPS * model.opt.timestep * _substeps(folder, model)))))
+            nonlocal camera, frames
             if step % every == 0:
+                if camera is None:  # a fixed camera looks at where the body starts
+                    camera = video_camera(model, data, body, camera_kind)
                 renderer.update_scene(data, camera)
                 writer.append_data(renderer.render())
+                frames += 1
+                progress(min(frames, total), total)
 
         result = walk(model, folder, design, command, duration_s, on_step=frame)
         writer.close()
+        writer = None
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     finally:
+        progress.end()
+        if writer is not None:  # interrupted: end ffmpeg first, or it may write the file after it is removed
+            try:
+                writer.close()
+            except Exception:  # noqa: BLE001 - the video is being thrown away
+                pass
         if os.path.exists(tmp):
             os.unlink(tmp)
         renderer.close()

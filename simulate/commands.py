@@ -41,14 +41,17 @@ def _register_model_commands(simsub) -> None:
     p.add_argument("--seconds", type=float, default=None, help="close after this long (default: never)")
     p.set_defaults(func=_view)
 
-    p = simsub.add_parser("video", help="render a scripted trot offscreen to an MP4 (EGL or OSMesa)")
+    p = simsub.add_parser("video", help="render a scripted trot offscreen to an MP4 (EGL or OSMesa)",
+                          description="Render the scripted trot offscreen and write an MP4 (a finished file or "
+                                      "none: Ctrl-C leaves nothing behind). Progress goes to stderr.")
     _leg_arguments(p)
     _gait_arguments(p)
-    p.add_argument("--out", required=True, help="output .mp4 file")
-    p.add_argument("--seconds", type=float, default=4.0)
-    p.add_argument("--fps", type=int, default=30)
-    p.add_argument("--width", type=int, default=640)
-    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--out", required=True, metavar="FILE.mp4", help="output .mp4 file (required)")
+    p.add_argument("--seconds", type=float, default=4.0, help="simulated seconds to film (default 4)")
+    p.add_argument("--fps", type=int, default=30, help="frames per simulated second (default 30)")
+    p.add_argument("--width", type=int, default=640, help="frame width in pixels (default 640, at most 1280)")
+    p.add_argument("--height", type=int, default=480, help="frame height in pixels (default 480, at most 720)")
+    add_camera_argument(p)
     p.set_defaults(func=_video)
 
     p = simsub.add_parser("loads", help="peak flexure moments of a leg over walking episodes -> loads.json",
@@ -67,8 +70,17 @@ def _leg_arguments(p) -> None:
 
 
 def _gait_arguments(p) -> None:
-    p.add_argument("--gait-hz", type=float, default=2.0, help="trot frequency")
-    p.add_argument("--hip-amplitude", type=float, default=0.3, help="hip swing (rad)")
+    p.add_argument("--gait-hz", type=float, default=2.0, help="trot frequency in Hz (default 2)")
+    p.add_argument("--hip-amplitude", type=float, default=0.3, help="hip swing in rad (default 0.3)")
+
+
+def add_camera_argument(p) -> None:
+    """--camera of the video commands (`legs sim video`, `legs play --video`)."""
+    from .viewer import CAMERAS
+
+    p.add_argument("--camera", choices=CAMERAS, default="follow",
+                   help="follow: the camera tracks the body; fixed: it stays where the robot started, so the "
+                        "robot is seen moving over the floor grid (default follow)")
 
 
 def _readable(path) -> None:
@@ -145,7 +157,7 @@ def _video(args) -> int:
     resolved = resolve_leg(args, allow_invalid=args.allow_invalid)
     leg = resolved.leg
     gait = _gait(args)
-    from .viewer import RenderUnavailable, legs_to_json, probe_backend, render_video_isolated
+    from .viewer import FrameProgress, RenderUnavailable, legs_to_json, probe_backend, render_video_isolated
 
     # Probe OpenGL before importing mujoco here: a bad MUJOCO_GL makes that import fail.
     backend, errors = probe_backend()
@@ -155,8 +167,13 @@ def _video(args) -> int:
         from .model import build_spec
 
         build_spec(leg, _config(args))  # bad legs or config fail here, before any rendering
-        path, backend = render_video_isolated(legs_to_json([leg] * 4), out, args.seconds, args.fps,
-                                              args.width, args.height, gait, args.terrain, backend=backend)
+        progress = FrameProgress()
+        try:
+            path, backend = render_video_isolated(legs_to_json([leg] * 4), out, args.seconds, args.fps,
+                                                  args.width, args.height, gait, args.terrain, backend=backend,
+                                                  camera=args.camera, progress=progress)
+        finally:
+            progress.end()
     except RenderUnavailable as e:
         print(f"legs sim video: {e}", file=sys.stderr)
         return 1

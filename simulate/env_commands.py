@@ -20,7 +20,7 @@ def register(simsub) -> None:
     _design_arguments(p)
     p.add_argument("--envs", type=int, default=64, help="number of environments (default 64)")
     p.add_argument("--seconds", type=float, default=1.0, help="simulated seconds (default 1)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of the randomisation and the episodes (default 0)")
     p.add_argument("--threads", type=int, default=0, help="rollout threads (0 = all cores)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE",
                    help="EnvConfig override, e.g. episode_s=2 or randomisation.floor_friction=0.5,0.9")
@@ -89,6 +89,9 @@ def _run_env(args) -> int:
     terms: dict = {}
     reward = 0.0
     episodes = {"ended": 0, "terminated": 0, "tracking": [], "power_w": []}
+    from laminate.progress import ProgressLine
+
+    progress = ProgressLine(sys.stderr, every_s=0.0)
     t0 = time.perf_counter()
     for k in range(steps):
         _, r, _, _, info = env.step(trot_actions(k * config.control_dt, args.envs))
@@ -101,7 +104,7 @@ def _run_env(args) -> int:
         episodes["tracking"] += list(ep["mean_tracking_reward"])
         episodes["power_w"] += list(ep["mean_power_w"])
         if not args.json and (k + 1) % max(1, steps // 10) == 0:
-            print(f"\rstep {k + 1}/{steps}", end="", file=sys.stderr, flush=True)
+            progress.show(f"step {k + 1}/{steps}", final=k + 1 == steps)
     wall = time.perf_counter() - t0
     env.close()
     summary = {
@@ -117,7 +120,7 @@ def _run_env(args) -> int:
     if args.json:
         print(json.dumps(summary))
         return 0
-    print(file=sys.stderr)
+    progress.end()
     print(f"{args.envs} envs over {len(designs)} designs (set up in {setup_s:.1f} s), {steps} policy steps: "
           f"{summary['policy_steps_per_s']:,.0f} env steps/s, {summary['physics_steps_per_s']:,.0f} physics steps/s")
     print(f"mean reward per step {summary['mean_reward_per_step']:+.4f}")

@@ -636,6 +636,17 @@ def _add_body(spec: mujoco.MjSpec, config: RobotConfig, height: float):
     return body
 
 
+def _floor_material(spec: mujoco.MjSpec) -> str:
+    """A 0.25 m checker with grid lines, so that videos show the robot moving (visual only: no
+    contact or physics parameter reads a material). 64 px keeps it small in every batched model."""
+    spec.add_texture(name="floor_grid", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+                     mark=mujoco.mjtMark.mjMARK_EDGE, width=64, height=64, rgb1=[0.62, 0.66, 0.62],
+                     rgb2=[0.5, 0.55, 0.5], markrgb=[0.85, 0.88, 0.85])
+    mat = spec.add_material(name="floor_grid", texrepeat=[2.0, 2.0], texuniform=True)
+    mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "floor_grid"
+    return "floor_grid"
+
+
 def _add_floor(spec: mujoco.MjSpec, config: RobotConfig) -> None:
     t = config.terrain
     solref = [config.solref_timeconst_s, config.solref_dampratio]
@@ -650,6 +661,7 @@ def _add_floor(spec: mujoco.MjSpec, config: RobotConfig) -> None:
     else:
         g = spec.worldbody.add_geom(name=FLOOR_NAME, type=mujoco.mjtGeom.mjGEOM_PLANE,
                                     size=[t.half_size_m, t.half_size_m, 0.05], rgba=[0.55, 0.6, 0.55, 1.0])
+    g.material = _floor_material(spec)
     g.contype, g.conaffinity = FLOOR_BIT, 0
     g.priority = 1
     g.friction = [t.friction, 0.005, 0.0001]

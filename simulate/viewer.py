@@ -113,9 +113,32 @@ def view(model, gait: Gait = Gait(), seconds: float | None = None) -> None:
                 time.sleep(lag)
 
 
+CAMERAS = ("follow", "fixed")
+
+
+def video_camera(model, data, body_id: int, kind: str = "follow"):
+    """The video camera: "follow" tracks the body from behind and above; "fixed" stays where the
+    body started, a little further back, so the robot is seen walking over the floor."""
+    import mujoco
+
+    if kind not in CAMERAS:
+        raise InputError(f"--camera: expected one of {', '.join(CAMERAS)}, got {kind!r}")
+    cam = mujoco.MjvCamera()
+    cam.elevation, cam.azimuth = -20.0, 120.0
+    if kind == "follow":
+        cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        cam.trackbodyid = body_id
+        cam.distance = 0.6
+    else:
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.lookat[:] = data.xpos[body_id]
+        cam.distance = 1.2
+    return cam
+
+
 def render_frames(model, seconds: float = 4.0, fps: int = 30, width: int = 640, height: int = 480,
-                  gait: Gait = Gait()):
-    """Yield RGB frames (height, width, 3) of the trot; the camera follows the body."""
+                  gait: Gait = Gait(), camera: str = "follow"):
+    """Yield RGB frames (height, width, 3) of the trot, seen by video_camera(`camera`)."""
     import mujoco
 
     lay, data = _home(model)
@@ -128,10 +151,7 @@ def render_frames(model, seconds: float = 4.0, fps: int = 30, width: int = 640, 
     except Exception as e:
         raise RenderUnavailable(f"offscreen rendering failed ({e}); set MUJOCO_GL=egl or osmesa before "
                                 f"importing mujoco, or install libegl1 / libosmesa6") from None
-    cam = mujoco.MjvCamera()
-    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-    cam.trackbodyid = lay.body_id
-    cam.distance, cam.elevation, cam.azimuth = 0.6, -20.0, 120.0
+    cam = video_camera(model, data, lay.body_id, camera)
     steps = max(1, int(round(POLICY_DT_S / model.opt.timestep)))
     n_frames = int(round(seconds * fps))
     try:
@@ -147,25 +167,59 @@ def render_frames(model, seconds: float = 4.0, fps: int = 30, width: int = 640, 
 
 
 def render_video(model, path: str | Path, seconds: float = 4.0, fps: int = 30, width: int = 640,
-                 height: int = 480, gait: Gait = Gait()) -> Path:
-    """Write an MP4 of the trot (atomically: a finished file or none)."""
+                 height: int = 480, gait: Gait = Gait(), camera: str = "follow", progress=None,
+                 on_temporary=None) -> Path:
+    """Write an MP4 of the trot (atomically: a finished file or none). `progress(frames, total)` is
+    called after every frame; `on_temporary(path)` learns the hidden temporary file's name first."""
     import imageio.v2 as imageio
 
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".mp4")
     os.close(fd)
+    total = int(round(seconds * fps))
     try:
+        if on_temporary is not None:
+            on_temporary(tmp)
         with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=7, macro_block_size=8) as writer:
-            for frame in render_frames(model, seconds, fps, width, height, gait):
+            for k, frame in enumerate(render_frames(model, seconds, fps, width, height, gait, camera), start=1):
                 writer.append_data(frame)
+                if progress is not None:
+                    progress(k, total)
         mask = os.umask(0)
         os.umask(mask)
         os.chmod(tmp, 0o666 & ~mask)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException:  # the writer is closed (its ffmpeg ended) before the file goes
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+class FrameProgress:
+    """'video: frame 40/200 | 11.8 frames/s | ETA 14 s' lines on stderr (laminate.progress)."""
+
+    def __init__(self, stream=None, every_s: float = 1.0):
+        from laminate.progress import ProgressLine
+
+        self.line = ProgressLine(stream, every_s)
+        self.first = None  # (time, frames) at the first report: the rate leaves out the start-up
+
+    def __call__(self, done: int, total: int) -> None:
+        now = time.perf_counter()
+        if self.first is None:
+            self.first = (now, done)
+        final = done >= total
+        if not final and not self.line.due():
+            return
+        from laminate.progress import eta_text
+
+        elapsed, counted = now - self.first[0], done - self.first[1]
+        rate = f"{counted / elapsed:5.1f} frames/s" if counted > 0 and elapsed > 0 else "? frames/s"
+        self.line.show(f"video: frame {done}/{total} | {rate} | {eta_text(counted, total - self.first[1], elapsed)}",
+                       final=final)
+
+    def end(self) -> None:
+        self.line.end()
 
 
 def probe_backend(candidates=OFFSCREEN_BACKENDS, timeout_s: float = 60.0) -> tuple[str | None, dict]:
@@ -195,8 +249,15 @@ def probe_backend(candidates=OFFSCREEN_BACKENDS, timeout_s: float = 60.0) -> tup
 
 def render_video_isolated(legs_json: list, path: str | Path, seconds: float, fps: int, width: int,
                           height: int, gait: Gait, terrain_kind: str = "hfield",
-                          backend: str | None = None) -> tuple[Path, str]:
-    """Render in a child process with a working offscreen backend; returns (path, backend)."""
+                          backend: str | None = None, camera: str = "follow", progress=None) -> tuple[Path, str]:
+    """Render in a child process with a working offscreen backend; returns (path, backend).
+
+    The child reports each frame (`progress(frames, total)`) and its temporary file on stderr. On
+    Ctrl-C the child is interrupted too and removes its temporary file; should it not end, it is
+    killed and the file removed here, so an interrupted video leaves nothing behind.
+    """
+    import signal
+
     if backend is None:
         backend, errors = probe_backend()
         if backend is None:
@@ -204,16 +265,41 @@ def render_video_isolated(legs_json: list, path: str | Path, seconds: float, fps
             raise RenderUnavailable(f"no offscreen OpenGL backend works here ({detail}). Install libegl1 "
                                     f"(EGL) or libosmesa6 (OSMesa), or set MUJOCO_GL to one that works")
     job = {"legs": legs_json, "out": str(path), "seconds": seconds, "fps": fps, "width": width,
-           "height": height, "terrain": terrain_kind,
+           "height": height, "terrain": terrain_kind, "camera": camera,
            "gait": {"frequency_hz": gait.frequency_hz, "hip_amplitude_rad": gait.hip_amplitude_rad,
                     "knee_lift": gait.knee_lift, "forward": gait.forward}}
     env = dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend)
-    r = subprocess.run([sys.executable, "-m", "simulate.viewer", json.dumps(job)], env=env,
-                       capture_output=True, text=True)
-    if r.returncode != 0:
-        lines = [ln for ln in (r.stderr or "").strip().splitlines() if ln.strip()]
-        raise RenderUnavailable(f"rendering with {backend} failed: {lines[-1] if lines else r.returncode}")
+    proc = subprocess.Popen([sys.executable, "-m", "simulate.viewer", json.dumps(job)], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    temporary, other = None, []
+    try:
+        for line in proc.stderr:
+            if line.startswith(_FRAMES):
+                if progress is not None:
+                    progress(*map(int, line[len(_FRAMES):].split()))
+            elif line.startswith(_TEMPORARY):
+                temporary = line[len(_TEMPORARY):].rstrip("\n")
+            elif line.strip():
+                other.append(line.rstrip())
+        proc.wait()
+    except BaseException:
+        proc.send_signal(signal.SIGINT)  # the child removes its temporary file
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        raise
+    finally:
+        proc.stderr.close()
+        if temporary is not None and proc.returncode != 0:
+            Path(temporary).unlink(missing_ok=True)
+    if proc.returncode != 0:
+        raise RenderUnavailable(f"rendering with {backend} failed: {other[-1] if other else proc.returncode}")
     return Path(path), backend
+
+
+_FRAMES, _TEMPORARY = "@frames ", "@temporary "  # the render child's lines for its parent
 
 
 def legs_to_json(legs) -> list:
@@ -233,9 +319,21 @@ def _child_main(job_text: str) -> int:
     from .model import RobotConfig, compile_robot
     from .terrain import TerrainConfig
 
+    import signal
+
+    def stop(signum, frame):  # `kill` as Ctrl-C: render_video removes its temporary file
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
+
+    def say(line):
+        print(line, file=sys.stderr, flush=True)
+
     legs = _legs_from_json(job["legs"])
     model = compile_robot(legs, RobotConfig(terrain=TerrainConfig(kind=job["terrain"]), require_valid=False))
-    render_video(model, job["out"], job["seconds"], job["fps"], job["width"], job["height"], Gait(**job["gait"]))
+    render_video(model, job["out"], job["seconds"], job["fps"], job["width"], job["height"], Gait(**job["gait"]),
+                 job.get("camera", "follow"), progress=lambda k, n: say(f"{_FRAMES}{k} {n}"),
+                 on_temporary=lambda p: say(f"{_TEMPORARY}{p}"))
     return 0
 
 
