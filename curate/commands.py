@@ -37,10 +37,15 @@ def _register_eval(sub) -> None:
     p.add_argument("--episodes", type=int, default=100, metavar="N",
                    help="episodes per cell: all of them with --full, at most this many with early stopping (<= 100)")
     p.add_argument("--full", action="store_true", help="no early stopping: every cell takes --episodes episodes")
-    p.add_argument("--min-episodes", type=int, default=8, metavar="N", help="episodes before the test may stop (8)")
-    p.add_argument("--alpha", type=float, default=0.05, help="error probability per side of the early stop (0.05)")
-    p.add_argument("--cot-error", type=float, default=0.02, metavar="R",
-                   help="early stopping: feasible moving cells run on until their COT's standard error is R of it")
+    # early-stopping options: None = curate.evaluate.EvalSettings' default (the one stated in the help)
+    p.add_argument("--min-episodes", type=int, default=None, metavar="N", help="episodes before a cell may stop (8)")
+    p.add_argument("--max-episodes", type=int, default=None, metavar="N",
+                   help="a cell still undecided after N episodes is decided by its mean (100)")
+    p.add_argument("--alpha", type=float, default=None, help="error probability per side of the betting test (0.05)")
+    p.add_argument("--agree-z", type=float, default=None, metavar="Z",
+                   help="also stop a cell once the full mode's mean is predicted Z standard errors from r_th (0 = off, the default)")
+    p.add_argument("--cot-error", type=float, default=None, metavar="R",
+                   help="feasible moving cells run on until their COT's standard error is R of it (0.02; 0 = off)")
     _cell_arguments(p)
     p.add_argument("--envs", type=int, default=128, metavar="N", help="batched environments (shared by the workers)")
     p.add_argument("--workers", type=int, default=1, metavar="N", help="worker processes, designs spread over them")
@@ -55,10 +60,11 @@ def _run_eval(args) -> int:
 
     from curate.evaluate import EvalSettings, design_pairs, evaluate, format_summary, load_policy
 
+    early = {k: v for k, v in (("min_episodes", args.min_episodes), ("max_episodes", args.max_episodes),
+                               ("alpha", args.alpha), ("agree_z", args.agree_z), ("cot_rel_error", args.cot_error))
+             if v is not None}
     settings = EvalSettings(vx_cells=tuple(args.vx_cells), wz_cells=tuple(args.wz_cells), episodes=args.episodes,
-                            full=args.full, min_episodes=args.min_episodes, alpha=args.alpha, seed=args.seed,
-                            cot_rel_error=args.cot_error,
-                            num_envs=args.envs)
+                            full=args.full, seed=args.seed, num_envs=args.envs, **early)
     from laminate.fileio import hold_run_folder
 
     policy = load_policy(args.policy)

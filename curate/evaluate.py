@@ -43,6 +43,7 @@ from .sequential import SequentialTest, decide, tracking_threshold
 
 JOURNAL = "eval_journal.jsonl"
 CELLS = "eval_cells.csv"
+EPISODES = "eval_episodes.jsonl"  # optional: every decided cell's per-episode values (record_episodes=True)
 SUMMARY = "summary.json"
 EXTRA_COLUMNS = ("score_std", "score_min", "falls", "mean_vx_mps", "mean_wz_radps", "vx_error_mps",
                  "wz_error_radps", "power_w", "torque_nm", "early")
@@ -69,10 +70,12 @@ class EvalSettings:
 
     vx_cells: tuple[int, int] = (-4, 4)
     wz_cells: tuple[int, int] = (-2, 2)
-    episodes: int = 100  # full mode: every cell; early stopping: the most a cell takes
+    episodes: int = 100  # full mode: every cell; early stopping: never more than this either
     full: bool = False
     min_episodes: int = 8
+    max_episodes: int = 100  # early stopping: a cell the test has not decided by then is decided by its mean
     alpha: float = 0.05
+    agree_z: float = 0.0  # early stopping: also stop once the full mode's decision is predicted (0 = off)
     seed: int = 0
     episode_s: float = 2.0
     steady_from_s: float = 1.0
@@ -83,13 +86,17 @@ class EvalSettings:
     def __post_init__(self):
         object.__setattr__(self, "vx_cells", _cell_range("--vx-cells", self.vx_cells))
         object.__setattr__(self, "wz_cells", _cell_range("--wz-cells", self.wz_cells))
-        for name, lo, hi in (("episodes", 1, 100), ("min_episodes", 1, 100), ("num_envs", 1, 100000),
-                             ("chunk", 1, 100)):
+        for name, lo, hi in (("episodes", 1, 100), ("min_episodes", 1, 100), ("max_episodes", 1, 100),
+                             ("num_envs", 1, 100000), ("chunk", 1, 100)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
                 raise InputError(f"--{name.replace('_', '-')}: expected a whole number in {lo}..{hi}, got {v!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
             raise InputError(f"--seed: expected a whole number >= 0, got {self.seed!r}")
+        if not (isinstance(self.agree_z, (int, float)) and 0.0 <= self.agree_z <= 10.0):
+            raise InputError(f"--agree-z: expected a number in [0, 10] (0 = off), got {self.agree_z!r}")
+        if not (isinstance(self.alpha, (int, float)) and 0.0 < self.alpha < 0.5):
+            raise InputError(f"--alpha: expected a number in (0, 0.5), got {self.alpha!r}")
         if not (isinstance(self.cot_rel_error, (int, float)) and 0.0 <= self.cot_rel_error < 1.0):
             raise InputError(f"--cot-error: expected a number in [0, 1), got {self.cot_rel_error!r}")
         if not (0.0 < self.steady_from_s < self.episode_s):
@@ -99,13 +106,15 @@ class EvalSettings:
         threshold = tracking_threshold(weight, VX_STEP_MPS, WZ_STEP_RADPS)
         if self.full:
             return SequentialTest.full(self.episodes, threshold=threshold, high=weight)
+        cap = min(self.max_episodes, self.episodes)
         return SequentialTest(threshold=threshold, high=weight, alpha=self.alpha,
-                              min_episodes=min(self.min_episodes, self.episodes), max_episodes=self.episodes)
+                              min_episodes=min(self.min_episodes, cap), max_episodes=cap,
+                              agree_z=float(self.agree_z), full_episodes=self.episodes)
 
     def result_key(self) -> dict:
         """The settings the cells depend on (checked on --resume)."""
         d = asdict(self)
-        for k in ("num_envs", "chunk") + (("cot_rel_error",) if self.full else ()):
+        for k in ("num_envs", "chunk") + (("cot_rel_error", "max_episodes", "agree_z") if self.full else ()):
             d.pop(k)
         d["vx_cells"], d["wz_cells"] = list(self.vx_cells), list(self.wz_cells)
         return d
@@ -218,8 +227,10 @@ class CellScheduler:
     """
 
     def __init__(self, designs: Sequence[tuple], settings: EvalSettings, test: SequentialTest,
-                 done: dict | None = None):
+                 done: dict | None = None, keep_episodes: bool = False):
         self.designs = [tuple(d) for d in designs]
+        self.keep_episodes = keep_episodes
+        self.episode_log: list = []  # (design index, cell, records tested) of decided cells, if keep_episodes
         self.settings, self.test = settings, test
         self.decided: list[dict] = [dict() for _ in self.designs]  # (i, j) -> CellResult
         self.open: dict[tuple, _Cell] = {}  # (design index, i, j) -> state
@@ -294,6 +305,8 @@ class CellScheduler:
                 return []
         result = cell_result(self.designs[d], cell, [c.records[e] for e in range(used)],
                              decision.feasible, decision.early)
+        if self.keep_episodes:
+            self.episode_log.append((d, cell, [c.records[e] for e in range(n)]))
         del self.open[key]
         self._order.remove(key)
         self._open_per_design[d] -= 1
@@ -373,9 +386,11 @@ def _episode_values(steady: dict, j: int, terminated: bool, weight: float, mass_
 
 def evaluate_group(pairs: Sequence[tuple], policy: Policy, settings: EvalSettings, done: dict | None = None,
                    on_cells: Callable[[list], None] | None = None, progress: Callable | None = None,
-                   threads: int = 0, num_envs: int | None = None, stats: LoopStats | None = None) -> list:
+                   threads: int = 0, num_envs: int | None = None, stats: LoopStats | None = None,
+                   on_episodes: Callable[[list], None] | None = None) -> list:
     """Evaluate designs `pairs` ((design, shape) vectors) in one batched env; returns the decided cells
-    (those from `done` excluded), handing them to `on_cells` as they are decided."""
+    (those from `done` excluded), handing them to `on_cells` as they are decided (and, if given,
+    their per-episode values to `on_episodes` as `episode_entry` dicts)."""
     import mujoco
     import onnxruntime as ort
 
@@ -386,7 +401,7 @@ def evaluate_group(pairs: Sequence[tuple], policy: Policy, settings: EvalSetting
     designs = [tuple(p[0]) for p in pairs]
     config = EnvConfig(num_envs=num_envs or settings.num_envs, episode_s=settings.episode_s, threads=threads)
     weight = float(config.rewards.velocity_tracking)  # scores lie in [0, weight]
-    sched = CellScheduler(designs, settings, settings.test(weight), done)
+    sched = CellScheduler(designs, settings, settings.test(weight), done, keep_episodes=on_episodes is not None)
     if sched.finished:
         return []
     lo, hi = policy.norm_bounds
@@ -445,6 +460,9 @@ def evaluate_group(pairs: Sequence[tuple], policy: Policy, settings: EvalSetting
                 stats.episodes += sched.episodes_run - before
             if new:
                 decided_all += new
+                if sched.episode_log:
+                    on_episodes([episode_entry(designs[d], cell, recs) for d, cell, recs in sched.episode_log])
+                    sched.episode_log.clear()
                 if on_cells is not None:
                     on_cells(new)
             if progress is not None:
@@ -456,6 +474,23 @@ def evaluate_group(pairs: Sequence[tuple], policy: Policy, settings: EvalSetting
 
 
 # --- journal, workers, Ray, the whole run --------------------------------------------------------
+
+def episode_entry(design: tuple, cell: tuple[int, int], records: Sequence[dict]) -> dict:
+    """One line of eval_episodes.jsonl: a decided cell's per-episode values in episode order (the
+    episodes its decision looked at), each field a list; nan (COT of a fall, standing) as null."""
+    fields = records[0].keys() if records else ()
+    return {"design": [float(x) for x in design], "cell": [int(cell[0]), int(cell[1])],
+            **{f: [None if not math.isfinite(r[f]) else float(r[f]) for r in records] for f in fields}}
+
+
+def read_episodes(path: str | Path) -> list[dict]:
+    """The entries of an eval_episodes.jsonl (a torn last line dropped); null values back to nan."""
+    entries, _ = read_journal(Path(path))
+    out = []
+    for e in entries:
+        out.append({k: (v if k in ("design", "cell") else [math.nan if x is None else x for x in v])
+                    for k, v in e.items()})
+    return out
 
 def _cell_to_json(c: CellResult) -> dict:
     return {"design": list(c.design), "cell": [c.vx_cell, c.wz_cell], "episodes": c.episodes, "score": c.score,
@@ -507,16 +542,63 @@ class CellJournal:
         self._fh.close()
 
 
+def replay_episodes(designs: Sequence[tuple], settings: EvalSettings, entries: Iterable[dict],
+                    weight: float = 2.0) -> tuple[list, int]:
+    """The cells `settings` decides from recorded episodes (eval_episodes.jsonl entries of a full-mode
+    run: every cell's first episodes), with no physics: an episode is the same whatever the mode, so
+    this is what an evaluation with `settings` gives, as long as it asks only for recorded episodes.
+    Returns the cells (design order, then decision order) and how many episodes it asked for that
+    were not recorded (taken as falls, score 0: the full mode never reached that cell)."""
+    data = {}
+    for e in entries:
+        fields = [k for k in e if k not in ("design", "cell")]
+        data[(tuple(e["design"]), tuple(e["cell"]))] = [{f: float(e[f][k]) for f in fields}
+                                                        for k in range(len(e["score"]))]
+    fell = {"score": 0.0, "cot": math.nan, "fell": 1.0, "vx": 0.0, "wz": 0.0, "vx_error": math.nan,
+            "wz_error": math.nan, "power": math.nan, "torque": math.nan}
+    cells, missing = [], 0
+    test = settings.test(weight)
+    for design in designs:
+        design = tuple(float(x) for x in design)
+        sched = CellScheduler([design], settings, test)
+        while not sched.finished:
+            for d, cell, k in list(iter(sched.next_work, None)):
+                recs = data.get((design, cell), [])
+                missing += k >= len(recs)
+                cells += sched.record(d, cell, k, recs[k] if k < len(recs) else fell)
+    return cells, missing
+
+
+class EpisodeLog:
+    """eval_episodes.jsonl, appended to as cells are decided (flushed; a torn last line dropped on open)."""
+
+    def __init__(self, path: Path):
+        _, good = read_journal(path)
+        self._fh = open(path, "r+b" if path.exists() else "wb")
+        self._fh.truncate(good)
+        self._fh.seek(good)
+
+    def append(self, entries: list[dict]) -> None:
+        self._fh.write(b"".join(json.dumps(e).encode() + b"\n" for e in entries))
+        self._fh.flush()
+
+    def close(self) -> None:
+        self._fh.close()
+
+
 def _group_task(args):
-    """One worker's share: evaluate a group of designs, return its new cells (as JSON) and loop stats."""
-    pairs, policy, settings, done_json, threads, num_envs = args
+    """One worker's share: evaluate a group of designs, return its new cells (as JSON), loop stats,
+    its designs and (if asked) the cells' per-episode entries."""
+    pairs, policy, settings, done_json, threads, num_envs, keep = args
     done = {}
     for e in done_json:
         c = _cell_from_json(e)
         done.setdefault(tuple(c.design), {})[c.cell] = c
     stats = LoopStats()
-    cells = evaluate_group(pairs, policy, settings, done, threads=threads, num_envs=num_envs, stats=stats)
-    return [_cell_to_json(c) for c in cells], asdict(stats), [p[0] for p in pairs]
+    episodes: list = []
+    cells = evaluate_group(pairs, policy, settings, done, threads=threads, num_envs=num_envs, stats=stats,
+                           on_episodes=episodes.extend if keep else None)
+    return [_cell_to_json(c) for c in cells], asdict(stats), [p[0] for p in pairs], episodes
 
 
 @dataclass(frozen=True)
@@ -557,8 +639,10 @@ class _Progress:
 
 def evaluate(pairs: Sequence[tuple], policy: Policy, out_dir: str | Path, settings: EvalSettings = EvalSettings(),
              workers: int = 1, ray_address: str | None = None, resume: bool = False, progress_stream=sys.stderr,
-             threads: int = 0) -> EvalResult:
-    """Evaluate every design of `pairs` into `out_dir`: eval_journal.jsonl, eval_cells.csv, summary.json."""
+             threads: int = 0, record_episodes: bool = False) -> EvalResult:
+    """Evaluate every design of `pairs` into `out_dir`: eval_journal.jsonl, eval_cells.csv, summary.json;
+    with `record_episodes` also eval_episodes.jsonl, the per-episode values of every cell decided in
+    this run (for studying stopping rules offline; cells taken from the journal have none)."""
     pairs = [(tuple(map(float, d)), tuple(map(float, s))) for d, s in pairs]
     if not pairs:
         raise InputError("--designs: the design set is empty")
@@ -570,6 +654,7 @@ def evaluate(pairs: Sequence[tuple], policy: Policy, out_dir: str | Path, settin
               "legs_sha256": hashlib.sha256(json.dumps(pairs).encode()).hexdigest(),  # designs and shapes
               "model_sha256": source_fingerprint(("laminate", "simulate"))}
     journal = CellJournal(out / JOURNAL, header, resume)
+    episode_log = EpisodeLog(out / EPISODES) if record_episodes else None
     from_journal = len(journal.cells)
     done: dict = {}
     for c in journal.cells:
@@ -593,11 +678,13 @@ def evaluate(pairs: Sequence[tuple], policy: Policy, out_dir: str | Path, settin
                 prog.cells += len(cells)
 
             evaluate_group(pairs, policy, settings, done, on_cells=on_cells, progress=show, threads=threads,
-                           stats=stats)
+                           stats=stats, on_episodes=episode_log.append if episode_log else None)
         else:
-            _run_spread(pairs, policy, settings, done, journal, workers, ray_address, prog, stats)
+            _run_spread(pairs, policy, settings, done, journal, workers, ray_address, prog, stats, episode_log)
     finally:
         journal.close()
+        if episode_log is not None:
+            episode_log.close()
     prog.designs_done = len(pairs)
     prog.show(final=True)
     order = {d: k for k, d in enumerate(designs)}
@@ -614,7 +701,7 @@ def _count_done(designs, done, settings) -> int:
     return sum(CellScheduler([d], settings, test, done).finished for d in designs)
 
 
-def _run_spread(pairs, policy, settings, done, journal, workers, ray_address, prog, stats) -> None:
+def _run_spread(pairs, policy, settings, done, journal, workers, ray_address, prog, stats, episode_log=None) -> None:
     """Designs spread over worker processes or a Ray cluster in groups; each group's cells journalled
     when it finishes."""
     cpu = os.cpu_count() or 1
@@ -637,13 +724,15 @@ def _run_spread(pairs, policy, settings, done, journal, workers, ray_address, pr
     for g in range(groups_n):
         gp = pairs[g::groups_n]
         gd = [_cell_to_json(c) for p in gp for c in (done.get(p[0]) or {}).values()]
-        tasks.append((gp, policy, settings, gd, threads, envs))
+        tasks.append((gp, policy, settings, gd, threads, envs, episode_log is not None))
     prog.designs_done = prog.base_designs = _count_done([p[0] for p in pairs], done, settings)
     prog.cells = len(journal.cells)
 
     def handle(res):
-        cells_json, st, gdesigns = res
+        cells_json, st, gdesigns, episodes = res
         cells = [_cell_from_json(e) for e in cells_json]
+        if episode_log is not None:
+            episode_log.append(episodes)
         journal.append(cells)
         stats.add(LoopStats(**st))
         prog.cells += len(cells)

@@ -13,8 +13,18 @@ holds for K⁻ under "mean >= r_th". The test is anytime-valid: it may be looked
 episode and stopped whenever it decides, with the stated error probability α per side. The
 bets are the growth-rate-adaptive plug-in of the paper (regularised running mean and variance).
 
-A cell is decided early once n >= min_episodes and one wealth reaches 1/α; a cell that reaches
-max_episodes undecided is decided by its plain mean (what the full mode does with 100 episodes).
+A cell is decided early once n >= min_episodes and one wealth reaches 1/α. Because a bound valid for
+any score in [0, 2] must allow for a fall (score 0) in every later episode, the bets are capped near
+1/(r_th − low) and a cell whose mean lies within ~0.1 of r_th needs far more than 100 episodes to be
+decided this way; the full mode decides such a cell by its 100-episode mean, which is itself close
+to a coin toss. For those cells a second rule asks the question the comparison with the full mode
+asks ("agree_z", 0 = off): which side of r_th will the mean of the full mode's `full_episodes`
+episodes lie on? Given n episodes of mean m and spread s (at least `sd_floor`), the remaining
+N − n episodes move the N-episode mean by about s·√((N − n)/(N·n)) (normal approximation, the
+remaining episodes i.i.d. like the first ones); the cell stops when |m − r_th| exceeds agree_z times
+that, decided by m. Its error against the full mode is about Φ(−agree_z) per look (a stated
+approximation, not a bound). A cell still undecided at max_episodes is decided by its plain mean
+(what the full mode does at 100).
 """
 
 from __future__ import annotations
@@ -43,9 +53,12 @@ class SequentialTest:
     min_episodes: int = 8
     max_episodes: int = 100
     cap: float = 0.9
+    agree_z: float = 0.0  # > 0: also stop once the full mode's mean is predicted on one side (see above)
+    full_episodes: int = 100  # the full mode's episode count that agree_z predicts
+    sd_floor: float = 0.1  # the least per-episode score spread agree_z assumes (score units)
 
     def __post_init__(self):
-        for name in ("threshold", "low", "high", "alpha", "cap"):
+        for name in ("threshold", "low", "high", "alpha", "cap", "agree_z", "sd_floor"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v)):
                 raise InputError(f"sequential test {name}: expected a finite number, got {v!r}")
@@ -56,7 +69,10 @@ class SequentialTest:
             raise InputError(f"sequential test alpha: must be in (0, 0.5), got {self.alpha:g}")
         if not 0.0 < self.cap < 1.0:
             raise InputError(f"sequential test cap: must be in (0, 1), got {self.cap:g}")
-        for name in ("min_episodes", "max_episodes"):
+        if self.agree_z < 0 or self.sd_floor < 0:
+            raise InputError(f"sequential test agree_z and sd_floor: must be >= 0, got {self.agree_z:g}, "
+                             f"{self.sd_floor:g}")
+        for name in ("min_episodes", "max_episodes", "full_episodes"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise InputError(f"sequential test {name}: expected a whole number >= 1, got {v!r}")
@@ -80,12 +96,14 @@ class SequentialTest:
 
 @dataclass(frozen=True)
 class Decision:
-    """A cell's decision from its first `episodes` scores; `early`: by the test (not at max_episodes)."""
+    """A cell's decision from its first `episodes` scores; `early`: before max_episodes; `rule`: what
+    decided it ("test": the betting test, "agree": the full-mode prediction, "mean": the mean at max)."""
 
     episodes: int
     feasible: bool
     early: bool
     mean: float
+    rule: str = "mean"
 
 
 def log_wealth(scores, test: SequentialTest) -> tuple[np.ndarray, np.ndarray]:
@@ -114,11 +132,24 @@ def log_wealth(scores, test: SequentialTest) -> tuple[np.ndarray, np.ndarray]:
     return up, down
 
 
+def agree_margin(scores, test: SequentialTest) -> tuple[np.ndarray, np.ndarray]:
+    """Running mean after each score, and how far from r_th it must lie for the agree_z rule to stop."""
+    x = np.asarray(scores, dtype=float)
+    n = np.arange(1, x.size + 1, dtype=float)
+    mean = np.cumsum(x) / n
+    with np.errstate(invalid="ignore", divide="ignore"):
+        var = np.maximum(np.cumsum(x * x) - n * mean ** 2, 0.0) / (n - 1.0)
+        sd = np.where(n >= 2, np.maximum(np.sqrt(var), test.sd_floor), np.inf)
+        left = np.maximum(test.full_episodes - n, 0.0)
+        margin = test.agree_z * sd * np.sqrt(left / (test.full_episodes * n))
+    return mean, np.where(n >= 2, margin, np.inf)
+
+
 def decide(scores, test: SequentialTest) -> Decision | None:
     """The decision from the first episodes of `scores` (in episode order), or None if more are needed.
 
-    The test looks after every episode from min_episodes on and stops at the first decision; at
-    max_episodes it decides by the mean. Scores past that point are ignored.
+    The test (and the agree_z rule, if on) looks after every episode from min_episodes on and stops
+    at the first decision; at max_episodes the mean decides. Scores past that point are ignored.
     """
     x = np.asarray(scores, dtype=float)[: test.max_episodes]
     n = x.size
@@ -127,10 +158,19 @@ def decide(scores, test: SequentialTest) -> Decision | None:
     if test.early:
         up, down = log_wealth(x, test)
         level = math.log(1.0 / test.alpha)
-        hit = np.flatnonzero(((up >= level) | (down >= level)) & (np.arange(1, n + 1) >= test.min_episodes))
+        look = np.arange(1, n + 1) >= test.min_episodes
+        by_test = ((up >= level) | (down >= level)) & look
+        by_agree = np.zeros(n, dtype=bool)
+        if test.agree_z > 0:
+            mean, margin = agree_margin(x, test)
+            by_agree = (np.abs(mean - test.threshold) > margin) & look
+        hit = np.flatnonzero(by_test | by_agree)
         if hit.size and hit[0] + 1 < test.max_episodes:
             k = int(hit[0]) + 1
-            return Decision(episodes=k, feasible=bool(up[k - 1] >= level), early=True, mean=float(x[:k].mean()))
+            m = float(x[:k].mean())
+            if by_test[k - 1]:
+                return Decision(episodes=k, feasible=bool(up[k - 1] >= level), early=True, mean=m, rule="test")
+            return Decision(episodes=k, feasible=m > test.threshold, early=True, mean=m, rule="agree")
     if n < test.max_episodes:
         return None
     mean = float(x.mean())

@@ -66,6 +66,28 @@ def test_batch_size_and_workers_do_not_change_the_result(reference, policy, pair
     assert (tmp_path / "w" / "eval_cells.csv").read_text() == expected
 
 
+def test_recorded_full_episodes_replay_to_the_early_result(reference, policy, pairs, tmp_path):
+    """Full mode with per-episode records; replaying them through the early-stopping scheduler (no
+    physics) gives exactly the early run's cells: the ground for tuning stopping rules offline."""
+    from curate.cells import format_cells
+    from curate.evaluate import EPISODES, EXTRA_COLUMNS, read_episodes, replay_episodes
+
+    full = tmp_path / "full"
+    res = evaluate(pairs, policy, full, EvalSettings(num_envs=16, full=True, **SMALL), progress_stream=None,
+                   record_episodes=True)
+    entries = read_episodes(full / EPISODES)
+    assert len(entries) == len(res.cells)
+    for e, c in zip(sorted(entries, key=lambda e: (e["design"], e["cell"])),
+                    sorted(res.cells, key=lambda c: (list(c.design), [c.vx_cell, c.wz_cell]))):
+        assert len(e["score"]) == c.episodes == SMALL["episodes"]
+        assert sum(e["score"]) / len(e["score"]) == pytest.approx(c.score)
+    cells, missing = replay_episodes([p[0] for p in pairs], EvalSettings(num_envs=16, **SMALL), entries)
+    assert missing == 0
+    order = {tuple(p[0]): k for k, p in enumerate(pairs)}
+    cells.sort(key=lambda c: (order[tuple(c.design)], c.vx_cell, c.wz_cell))
+    assert format_cells(cells, list(EXTRA_COLUMNS)) == (reference / "eval_cells.csv").read_text()
+
+
 def test_ray_local_gives_the_same_result(reference, policy, pairs, tmp_path):
     ray = pytest.importorskip("ray")
     try:

@@ -148,3 +148,41 @@ def test_feasible_moving_cells_run_on_for_a_precise_cot():
             assert min(moving) > max(standing)
         else:
             assert max(moving) <= 20
+
+
+def test_no_cell_takes_more_than_max_episodes():
+    """Cells whose scores sit on r_th never satisfy the tests: they stop at the cap, decided by their
+    mean, and the scheduler never hands out an episode index past it (spares included)."""
+    from curate.sequential import tracking_threshold
+
+    th = tracking_threshold()
+
+    def on_the_line(d, cell, k):
+        return th + (0.3 if k % 2 else -0.3) + (0.001 if cell == (0, 0) else -0.001)
+
+    for cap, z in ((30, 0.0), (24, 2.5)):
+        settings = EvalSettings(max_episodes=cap, agree_z=z)
+        sched = CellScheduler(DESIGNS[:1], settings, settings.test())
+        seen = []
+        while not sched.finished:
+            work = [w for w in (sched.next_work() for _ in range(64)) if w is not None]
+            seen += [k for _, _, k in work]
+            for d, cell, k in work:
+                sched.record(d, cell, k, values(on_the_line(d, cell, k)))
+        assert max(seen) < cap
+        got = sched.decided[0]
+        assert got[(0, 0)].episodes == cap and got[(0, 0)].feasible  # mean just above r_th
+        assert all(not c.feasible for cell, c in got.items() if cell != (0, 0))
+        assert set(got) == {(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1)}
+
+
+def test_early_settings_are_checked_and_kept_out_of_the_full_mode_key():
+    with pytest.raises(InputError, match="--max-episodes"):
+        EvalSettings(max_episodes=0)
+    with pytest.raises(InputError, match="--agree-z"):
+        EvalSettings(agree_z=-1.0)
+    with pytest.raises(InputError, match="--alpha"):
+        EvalSettings(alpha=0.6)
+    assert EvalSettings(full=True).result_key() == EvalSettings(full=True, max_episodes=20, agree_z=1.0).result_key()
+    assert EvalSettings().result_key() != EvalSettings(max_episodes=20).result_key()
+    assert EvalSettings(max_episodes=20, episodes=12).test().max_episodes == 12  # never past --episodes

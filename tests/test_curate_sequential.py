@@ -100,3 +100,86 @@ def test_scores_outside_the_bound_are_rejected():
         decide([0.5] * 7 + [2.5], SequentialTest())
     with pytest.raises(InputError):
         decide([np.nan] * 10, SequentialTest())
+
+
+# --- the full-mode agreement rule (agree_z) and the episode cap ----------------------------------
+
+def near_threshold_cells(rng, n=600, width=0.1, spread=0.16):
+    """Cells whose true means lie within ±width of r_th (where the betting test runs long)."""
+    means = TH + rng.uniform(-width, width, n)
+    return [scores(m, 100, rng, spread) for m in means]
+
+
+def test_agree_rule_decides_like_the_full_mean_near_the_threshold():
+    rng = np.random.default_rng(5)
+    cells = near_threshold_cells(rng)
+    bet_only, agree = SequentialTest(), SequentialTest(agree_z=2.5)
+    same, used, used_bet = 0, [], []
+    for x in cells:
+        d = decide(x, agree)
+        same += d.feasible == (x.mean() > TH)
+        used.append(d.episodes)
+        used_bet.append(decide(x, bet_only).episodes)
+        assert d.mean == pytest.approx(x[:d.episodes].mean())
+        if d.rule == "agree":
+            assert d.feasible == (d.mean > TH)
+    assert same / len(cells) >= 0.97
+    assert np.mean(used) < 0.6 * np.mean(used_bet)  # far fewer episodes than the betting test alone
+
+
+def test_agree_rule_is_off_at_zero_and_a_small_z_errs_more():
+    rng = np.random.default_rng(6)
+    cells = near_threshold_cells(rng, 400)
+    assert all(decide(x, SequentialTest()).rule != "agree" for x in cells)
+    wrong = {z: sum(decide(x, SequentialTest(agree_z=z)).feasible != (x.mean() > TH) for x in cells)
+             for z in (1.0, 3.0)}
+    assert wrong[1.0] > wrong[3.0]
+
+
+def test_agree_rule_needs_spread_and_episodes():
+    test = SequentialTest(agree_z=2.5, min_episodes=8)
+    flat = np.full(100, TH + 0.01)  # no spread at all: sd_floor keeps it from deciding at once
+    d = decide(flat, test)
+    assert d.episodes > 8 and d.feasible
+    assert decide(np.full(7, 2.0), test) is None  # clear, but fewer than min_episodes
+    clear = decide(np.full(100, 1.9), test)
+    assert clear.episodes == 8 and clear.feasible and clear.rule in ("test", "agree")
+
+
+def test_the_cap_is_never_exceeded_and_decides_by_the_mean():
+    rng = np.random.default_rng(7)
+    for cap in (12, 30, 60):
+        test = SequentialTest(max_episodes=cap, agree_z=3.0)
+        for x in near_threshold_cells(rng, 100, width=0.03):
+            d = decide(x, test)
+            assert test.min_episodes <= d.episodes <= cap
+            if d.episodes == cap:
+                assert d.rule == "mean" and not d.early and d.feasible == (x[:cap].mean() > TH)
+            else:
+                assert decide(x[:d.episodes], test) == d  # decided from the episodes it took
+    near = np.array([TH + 0.02, TH - 0.0] * 50)
+    test = SequentialTest(max_episodes=20)
+    assert decide(near[:19], test) is None
+    d = decide(near, test)
+    assert d.episodes == 20 and d.rule == "mean" and d.feasible == (near[:20].mean() > TH)
+
+
+def test_agree_margin_shrinks_to_zero_at_the_full_count():
+    from curate.sequential import agree_margin
+
+    test = SequentialTest(agree_z=2.0, full_episodes=50)
+    x = np.random.default_rng(8).uniform(0.8, 1.6, 50)
+    mean, margin = agree_margin(x, test)
+    assert np.isinf(margin[0]) and margin[-1] == 0.0
+    _, flat = agree_margin(np.full(50, 1.0), test)  # spread at the floor: the margin only shrinks
+    assert np.all(np.diff(flat[1:]) < 0)
+    n = 10
+    sd = max(x[:n].std(ddof=1), test.sd_floor)
+    assert margin[n - 1] == pytest.approx(2.0 * sd * np.sqrt((50 - n) / (50 * n)))
+    assert mean[n - 1] == pytest.approx(x[:n].mean())
+
+
+@pytest.mark.parametrize("kw", [{"agree_z": -1.0}, {"sd_floor": -0.1}, {"full_episodes": 0}, {"agree_z": np.nan}])
+def test_bad_agree_settings_are_input_errors(kw):
+    with pytest.raises(InputError):
+        SequentialTest(**kw)

@@ -1,33 +1,42 @@
 """`legs eval` speed and early-stopping agreement, in one run.
 
-Run: python tests/benchmarks/bench_eval.py [--early 40] [--full 20] [--envs 128] [--out /tmp/bench_eval]
+Run: python tests/benchmarks/bench_eval.py [--early 40] [--full 20] [--heldout 20:25] [--envs 128] [--out /tmp/bench_eval]
 
 1. Raw env stepping rate: the same batched LocomotionEnv (same designs, batch size and episode
    length) stepped with fixed actions, no policy, no scheduler.
-2. Early stopping (the default) on `--early` designs spread over the shipped space (space:N):
-   wall time, policy steps/s of the evaluation loop, mean episodes per cell; the whole shipped
-   space's time is extrapolated from it (409 / N times the wall time, compile included).
-3. Full mode (100 episodes per cell) on the first `--full` of those designs; agreement of the
-   cell decisions (over every cell either mode evaluated; a cell only one mode reached counts as
-   infeasible in the other) and each design's metrics m_vx, m_wz, m_COT (curate.metrics) within 5 %.
+2. Early stopping (the default settings) on `--early` designs spread over the shipped space
+   (space:N): wall and CPU seconds, policy steps/s of the evaluation loop, mean episodes per cell;
+   the whole shipped space's time is extrapolated from it (409 / N times the wall time, and the CPU
+   seconds over two cores: what a free 2-core machine would take).
+3. Full mode (100 episodes per cell) on the first `--full` of those designs (the designs the
+   stopping rule was tuned on) and on the designs `--heldout A:B` of the same list (not used for
+   tuning): agreement of the cell decisions (over every cell either mode evaluated; a cell only one
+   mode reached counts as infeasible in the other) and each design's metrics m_vx, m_wz, m_COT
+   (curate.metrics) within 5 %, for each set.
+4. Replay: the full mode's recorded episodes (eval_episodes.jsonl) run through the early-stopping
+   scheduler without physics; it must give exactly the early run's cells (an episode is the same
+   in both modes: seeded from seed, design, cell and index), which is what makes tuning a stopping
+   rule offline on recorded episodes sound.
 
-Both evaluations journal into --out (--full-out), so a rerun with the same folders continues where a
-killed one stopped; each finished evaluation leaves bench_timing.json (wall and CPU seconds, loop
-rates, the raw env rate measured just before it) in its folder, and a rerun reports those rather than
-the seconds of a replay from the journal. The last line is one JSON object.
+Each evaluation journals into its folder (OUT/early, OUT/full, OUT/full_heldout), so a rerun
+continues where a killed one stopped; a finished evaluation leaves bench_timing.json (wall and CPU
+seconds, loop rates) there and a rerun reports those. A finished full-mode folder is read as it is
+(its eval_cells.csv), so it stays usable after the simulation sources change. The last line is one
+JSON object.
 """
 
 import argparse
 import json
 import math
+import resource
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from curate.cells import by_design
-from curate.evaluate import EvalSettings, design_pairs, evaluate, load_policy
+from curate.cells import by_design, read_cells
+from curate.evaluate import EvalSettings, design_pairs, evaluate, load_policy, read_episodes, replay_episodes
 from curate.metrics import compute_metrics
 
 SPACE_SIZE = 409
@@ -53,14 +62,31 @@ def raw_env_rate(pairs, policy, settings, steps: int = 200) -> float:
     return rate
 
 
-def timed_evaluate(pairs, policy, out: Path, settings, raw_rate: float) -> tuple:
+def cpu_seconds() -> float:
+    """CPU seconds of this process (all its threads) and of its finished children (worker processes)."""
+    a, b = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return a.ru_utime + a.ru_stime + b.ru_utime + b.ru_stime
+
+
+def finished_full(pairs, out: Path):
+    """A finished full-mode folder's cells and timing (read, not resumed), or None."""
+    cells_csv, record = out / "eval_cells.csv", out / "bench_timing.json"
+    if not (cells_csv.exists() and record.exists()):
+        return None
+    cells = read_cells(cells_csv)
+    if {tuple(c.design) for c in cells} != {tuple(p[0]) for p in pairs}:
+        return None
+    return cells, {**json.loads(record.read_text()), "read_from_folder": True}
+
+
+def timed_evaluate(pairs, policy, out: Path, settings, raw_rate: float, record_episodes: bool = False) -> tuple:
     """evaluate() with its timing, or the timing recorded when this folder's evaluation was computed."""
     record = out / "bench_timing.json"
     known = json.loads(record.read_text()) if record.exists() else None
-    t0, c0 = time.perf_counter(), time.process_time()
-    res = evaluate(pairs, policy, out, settings, resume=True)
+    t0, c0 = time.perf_counter(), cpu_seconds()
+    res = evaluate(pairs, policy, out, settings, resume=True, record_episodes=record_episodes)
     st = res.stats
-    timing = {"wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
+    timing = {"wall_s": time.perf_counter() - t0, "cpu_s": cpu_seconds() - c0,
               "loop_policy_steps": st.policy_steps, "loop_s": st.wall_s, "policy_s": st.policy_s,
               "raw_env_policy_steps_per_s": raw_rate, "from_journal": res.from_journal}
     if known is not None and res.from_journal == len(res.cells):
@@ -68,7 +94,23 @@ def timed_evaluate(pairs, policy, out: Path, settings, raw_rate: float) -> tuple
     elif res.from_journal == 0:
         out.mkdir(parents=True, exist_ok=True)
         record.write_text(json.dumps(timing))
-    return res, timing
+    return res.cells, timing
+
+
+def full_mode(pairs, policy, out: Path, settings, raw_rate: float) -> tuple:
+    """The full-mode cells of `pairs` (a finished folder read as it is) and their timing."""
+    return finished_full(pairs, out) or timed_evaluate(pairs, policy, out, settings, raw_rate, record_episodes=True)
+
+
+def replay(designs, settings, episodes_path: Path):
+    """The cells early stopping decides from recorded full-mode episodes (no physics)."""
+    return replay_episodes(designs, settings, read_episodes(episodes_path))
+
+
+def same_cells(a, b) -> bool:
+    key = lambda c: (tuple(c.design), c.cell)  # noqa: E731
+    ka, kb = {key(c): (c.episodes, c.feasible) for c in a}, {key(c): (c.episodes, c.feasible) for c in b}
+    return ka == kb
 
 
 def agreement(early_cells, full_cells) -> dict:
@@ -108,7 +150,9 @@ def agreement(early_cells, full_cells) -> dict:
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--early", type=int, default=40, help="designs evaluated with early stopping (space:N)")
-    ap.add_argument("--full", type=int, default=20, help="of those, designs also evaluated in full mode")
+    ap.add_argument("--full", type=int, default=20, help="of those, the first N also in full mode (the tuning set)")
+    ap.add_argument("--heldout", default="20:25", metavar="A:B",
+                    help="of those, designs A..B-1 also in full mode (not used for tuning); '' for none")
     ap.add_argument("--envs", type=int, default=128)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="/tmp/bench_eval")
@@ -116,6 +160,15 @@ def main():
     args = ap.parse_args()
     if not 1 <= args.full <= args.early:
         ap.error("--full must be in 1..--early")
+    held = None
+    if args.heldout:
+        try:
+            a, b = (int(v) for v in args.heldout.split(":"))
+        except ValueError:
+            ap.error("--heldout: expected A:B, two whole numbers")
+        if not 0 <= a < b <= args.early:
+            ap.error(f"--heldout: expected 0 <= A < B <= --early ({args.early})")
+        held = (a, b)
 
     policy = load_policy("shipped")
     pairs = design_pairs(f"space:{args.early}")
@@ -126,35 +179,55 @@ def main():
     raw_before = raw_env_rate(pairs[:8], policy, early)
     print(f"raw env: {raw_before:.0f} policy steps/s ({args.envs} envs)", file=sys.stderr, flush=True)
 
-    res_e, t_early = timed_evaluate(pairs, policy, out / "early", early, raw_before)
+    cells_e, t_early = timed_evaluate(pairs, policy, out / "early", early, raw_before)
     early_s, early_cpu_s = t_early["wall_s"], t_early["cpu_s"]
-    n_cells = len(res_e.cells)
-    episodes = sum(c.episodes for c in res_e.cells)
-    print(f"early stopping: {args.early} designs, {n_cells} cells, {episodes} episodes in {early_s:.0f} s",
-          file=sys.stderr, flush=True)
+    n_cells = len(cells_e)
+    episodes = sum(c.episodes for c in cells_e)
+    print(f"early stopping: {args.early} designs, {n_cells} cells, {episodes} episodes in {early_s:.0f} s "
+          f"({early_cpu_s:.0f} CPU s)", file=sys.stderr, flush=True)
 
-    full_out = Path(args.full_out) if args.full_out else out / "full"
-    res_f, t_full = timed_evaluate(pairs[:args.full], policy, full_out, full, raw_before)
-    full_s = t_full["wall_s"]
+    sets = {"tuning": (pairs[:args.full], Path(args.full_out) if args.full_out else out / "full")}
+    if held is not None:
+        sets["heldout"] = (pairs[held[0]:held[1]], out / "full_heldout")
+    compared = {}
+    for name, (ps, folder) in sets.items():
+        cells_f, t_full = full_mode(ps, policy, folder, full, raw_before)
+        designs = {tuple(p[0]) for p in ps}
+        mine = [c for c in cells_e if tuple(c.design) in designs]
+        entry = {"designs": len(ps), "cells": len(cells_f), "episodes": sum(c.episodes for c in cells_f),
+                 "wall_s": t_full["wall_s"], "cpu_s": t_full.get("cpu_s"), "timing": t_full,
+                 "agreement": agreement(mine, cells_f)}
+        if (folder / "eval_episodes.jsonl").exists():
+            replayed, missing = replay([p[0] for p in ps], early, folder / "eval_episodes.jsonl")
+            entry["replay"] = {"same_as_early_run": same_cells(replayed, mine), "unrecorded_episodes": missing}
+        compared[name] = entry
+        print(f"full mode ({name}): {len(ps)} designs, agreement {entry['agreement']['agreement']:.4f}",
+              file=sys.stderr, flush=True)
     raw_after = raw_env_rate(pairs[:8], policy, early)
-    agree = agreement(res_e.cells, res_f.cells)
+    loop_steps = t_early["loop_policy_steps"]
+    steps_needed = episodes * round(early.episode_s / 0.01)
     result = {
-        "machine": "2-core CPU shared with other engineers' test runs (timings vary with their load)",
+        "machine": "2-core CPU shared with a policy training and other engineers' test runs (wall times vary "
+                   "with their load; CPU seconds much less)",
         "num_envs": args.envs,
+        "settings": early.result_key(),
         "raw_env_policy_steps_per_s": {"this_run": [raw_before, raw_after],
                                        "before_the_early_evaluation": t_early["raw_env_policy_steps_per_s"]},
-        "eval_loop_policy_steps_per_s": t_early["loop_policy_steps"] / max(t_early["loop_s"], 1e-9),
+        "eval_loop_policy_steps_per_s": loop_steps / max(t_early["loop_s"], 1e-9),
         "eval_loop_policy_share_of_time": t_early["policy_s"] / max(t_early["loop_s"], 1e-9),
         "early": {"designs": args.early, "cells": n_cells, "episodes": episodes,
                   "mean_episodes_per_cell": episodes / max(n_cells, 1),
-                  "decided_early": int(sum(c.extra.get("early", 0) > 0 for c in res_e.cells)),
+                  "decided_early": int(sum(c.extra.get("early", 0) > 0 for c in cells_e)),
+                  "stepped_rows_per_counted_step": loop_steps / max(steps_needed, 1),
                   "wall_s": early_s, "cpu_s": early_cpu_s, "timing": t_early},
-        "full": {"designs": args.full, "cells": len(res_f.cells),
-                 "episodes": sum(c.episodes for c in res_f.cells), "wall_s": full_s, "timing": t_full},
-        "agreement": agree,
+        "full": compared,
+        "agreement": compared["tuning"]["agreement"],
         "whole_space_s": early_s / args.early * SPACE_SIZE,
-        "whole_space_how": f"extrapolated from {args.early} designs (space:{args.early}) x {SPACE_SIZE}/{args.early}",
+        "whole_space_how": f"extrapolated from {args.early} designs (space:{args.early}) x {SPACE_SIZE}/{args.early} "
+                           "(wall seconds on this loaded machine)",
         "whole_space_cpu_s_over_2_cores": early_cpu_s / args.early * SPACE_SIZE / 2,
+        "whole_space_cpu_how": "CPU seconds of the early evaluation x 409/N / 2: a free 2-core machine that keeps "
+                               "both cores busy",
         "whole_space_goal_s": 3600,
     }
     print(json.dumps(result))
