@@ -186,3 +186,16 @@ def test_the_link_check_catches_a_broken_link(tmp_path):
                     "[gone](missing.md) [bad anchor](there.md#nope) ![img](nope.png)\n```\n[in code](ignored.md)\n```\n")
     bad = broken_links(page, root=tmp_path)
     assert len(bad) == 3 and "missing.md" in bad[0] and "nope" in bad[1] and "nope.png" in bad[2], bad
+
+
+def test_the_test_data_the_helpers_and_benchmarks_read_is_in_the_repository():
+    import importlib.util
+
+    import fab_helpers
+
+    spec = importlib.util.spec_from_file_location("bench_fab_for_test", ROOT / "tests" / "benchmarks" / "bench_fab.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)  # module level only: paths and imports, no benchmark runs
+    for path in (fab_helpers.VECTORS, bench.VECTORS):
+        assert path.is_file() and ROOT in path.resolve().parents, path
+    assert fab_helpers.vector_leg("published_design_1").valid
