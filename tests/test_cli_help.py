@@ -17,15 +17,8 @@ ROOT = Path(__file__).resolve().parents[1]
 # Options whose help lives in files other sessions own (issue 16); each is reported to its owner.
 # They xfail (not strict) until fixed; every other option must pass.
 OWNED_ELSEWHERE = {
-    # simulate/commands.py (sim view and sim video share the trot options)
-    "legs sim view --gait-hz", "legs sim view --hip-amplitude",
-    "legs sim video --gait-hz", "legs sim video --hip-amplitude", "legs sim video --seconds", "legs sim video --fps",
-    "legs sim video --width", "legs sim video --height",
-    "legs sim env --seed",  # simulate/env_commands.py
-    # learn/commands.py
-    "legs curves run", "legs curves --out", "legs export --out", "legs play --vx", "legs play --wz",
     # curate/commands.py
-    "legs eval --episodes", "legs eval --cot-error", "legs eval --envs", "legs eval --workers", "legs eval --seed",
+    "legs eval --episodes", "legs eval --envs", "legs eval --workers", "legs eval --seed",
     "legs pipeline --episodes", "legs pipeline --workers", "legs pipeline --seed",
     # robot/commands.py
     "legs robot run --min-voltage", "legs robot run --max-temperature", "legs robot replay log",
