@@ -89,7 +89,8 @@ def _cyl(centre, axis, radius, length, segments, centred=True):
     x = np.cross(helper, axis)
     x /= np.linalg.norm(x)
     y = np.cross(axis, x)
-    c = M.cylinder(float(length), float(radius), circular_segments=segments, center=centred)
+    # positional: the segment count is `circular_segments` in manifold3d 2-3 and `quality` (an int works) in 4
+    c = M.cylinder(float(length), float(radius), -1.0, int(segments), bool(centred))
     return c.transform(_frame(np.asarray(centre, float), x, y, axis))
 
 
