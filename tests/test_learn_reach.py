@@ -52,7 +52,7 @@ def test_a_run_on_a_wider_set_starts_from_the_earlier_networks(source_run, tmp_p
     assert saved.walk_check_speeds == (0.2, 0.4) and saved.symmetry == "full" and saved.init_from == str(run)
 
 
-def test_symmetry_and_speed_settings_are_checked():
+def test_symmetry_and_speed_settings_are_checked(tmp_path):
     from laminate.errors import InputError
     with pytest.raises(InputError, match="symmetry: expected one of none, left-right, full"):
         apply_overrides(TINY, ["symmetry=mirror"])
@@ -60,7 +60,7 @@ def test_symmetry_and_speed_settings_are_checked():
         apply_overrides(TINY, ["walk_check_speeds=0.2,-1"])
     assert apply_overrides(TINY, ["walk_check_speeds=0.2,0.4,0.6"]).walk_check_speeds == (0.2, 0.4, 0.6)
     with pytest.raises(InputError, match="init_from"):
-        Trainer(dataclasses.replace(TINY, init_from="/nonexistent/run"), "/tmp/never-made-run-x", console=None)
+        Trainer(dataclasses.replace(TINY, init_from=str(tmp_path / "no-such-run")), tmp_path / "run", console=None)
 
 
 def test_walk_rank_counts_every_speed_then_the_error():

@@ -30,8 +30,6 @@ VECTORS = re.compile(r"leg-test-vectors")
 ALLOWED = {
     # the benchmark's default output folder (written, never read as data); overridable with --out
     ("tests/benchmarks/bench_eval.py", "/tmp/bench_eval"),
-    # a run folder that must never be made: the refusal under test stops before it (tmp_path would do too)
-    ("tests/test_learn_reach.py", "/tmp/never-made-run-x"),
     # CI installs Debian's chromium when it is missing: a system program, not a data file
     (".ci/run", "/usr/bin/chromium"),
 }
