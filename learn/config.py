@@ -19,6 +19,7 @@ PRESET_DIR = Path(__file__).with_name("presets")
 TASKS = ("locomotion", "toy")
 DEVICES = ("auto", "cpu", "cuda")
 SYMMETRY_MODES = ("none", "left-right", "full")  # learn.symmetry.MODES
+SYMMETRY_METHODS = ("loss", "augment")
 
 
 @dataclass(frozen=True)
@@ -55,7 +56,9 @@ class TrainConfig:
     hidden_sizes: tuple = (512, 256, 128)
     init_log_std: float = 0.0
     init_from: str = ""  # a checkpoint or run folder whose networks start this run (design inputs re-expressed)
-    symmetry: str = "none"  # mirrored copies of each transition in the update: none, left-right or full
+    symmetry: str = "none"  # the robot's mirror symmetries used in the update: none, left-right or full
+    symmetry_method: str = "loss"  # loss (a mirror loss, Yu et al. 2018) or augment (mirrored transitions)
+    symmetry_coef: float = 1.0  # weight of the mirror loss
     # curriculum (Algorithm 2)
     num_delegates: int = 10
     cell_vx: float = 0.2  # m/s
@@ -79,6 +82,9 @@ class TrainConfig:
         object.__setattr__(self, "walk_check_speeds", tuple(float(v) for v in self.walk_check_speeds))
         if self.symmetry not in SYMMETRY_MODES:
             raise InputError(f"symmetry: expected one of {', '.join(SYMMETRY_MODES)}, got {self.symmetry!r}")
+        if self.symmetry_method not in SYMMETRY_METHODS:
+            raise InputError(f"symmetry_method: expected one of {', '.join(SYMMETRY_METHODS)}, "
+                             f"got {self.symmetry_method!r}")
         if not self.walk_check_speeds or not all(math.isfinite(v) and v > 0 for v in self.walk_check_speeds):
             raise InputError(f"walk_check_speeds: expected speeds > 0 m/s like 0.2,0.4, got {self.walk_check_speeds}")
         if self.task not in TASKS:
@@ -104,7 +110,7 @@ class TrainConfig:
                      "cell_wz", "max_vx", "max_wz"):
             if not getattr(self, name) > 0.0:
                 raise InputError(f"{name}: must be > 0, got {getattr(self, name)}")
-        for name in ("policy_coef", "value_coef", "entropy_coef"):
+        for name in ("policy_coef", "value_coef", "entropy_coef", "symmetry_coef"):
             if getattr(self, name) < 0.0:
                 raise InputError(f"{name}: must be >= 0, got {getattr(self, name)}")
         if self.lr_factor <= 1.0:

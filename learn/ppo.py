@@ -53,9 +53,10 @@ def gaussian_kl(mu_old, std_old, mu_new, std_new) -> torch.Tensor:
 class PPO:
     """Owns the optimiser and the current learning rate; `update` consumes one filled rollout."""
 
-    def __init__(self, policy: ActorCritic, settings: PPOSettings, augment=None):
+    def __init__(self, policy: ActorCritic, settings: PPOSettings, augment=None, mirror=None):
         self.policy, self.settings = policy, settings
         self.augment = augment  # minibatch -> minibatch with extra (e.g. mirrored) samples, or None
+        self.mirror = mirror  # (learn.symmetry.Symmetry, weight): a symmetry loss on the actor and critic, or None
         self.learning_rate = settings.learning_rate
         self.optimizer = torch.optim.Adam(policy.parameters(), lr=self.learning_rate)
 
@@ -105,6 +106,12 @@ class PPO:
                     value_loss = (value - mb["returns"]).square().mean()
                 entropy_mean = entropy.mean()
                 loss = s.policy_coef * policy_loss + s.value_coef * value_loss - s.entropy_coef * entropy_mean
+                if self.mirror is not None:
+                    from .symmetry import mirror_losses
+                    symmetry, weight = self.mirror
+                    actor_loss, critic_loss = mirror_losses(self.policy, mb["obs"], mean, mb["returns"], symmetry)
+                    loss = loss + weight * actor_loss + s.value_coef * critic_loss
+                    totals["mirror_loss"] = totals.get("mirror_loss", 0.0) + actor_loss.item()
 
                 self.optimizer.zero_grad(set_to_none=True)
                 loss.backward()

@@ -12,9 +12,12 @@ reflection. Each map is read off the labels of the observation terms, so it foll
     front-rear   fl↔rl, fr↔rr             −    −     −   +     +   −   −
     half turn    fl↔rr, fr↔rl             −    +     −   −     −   −   +
 
-PPO with symmetric data augmentation (as rsl_rl's symmetry option, Mittal et al. 2024; Su et al. 2024)
-adds the mirrored copy of every transition to the update: the mirrored action under the mirrored
-observation has the original's advantage, return and behaviour probability.
+Two ways to use them in PPO (rsl_rl's symmetry options; Mittal et al. 2024; Su et al. 2024):
+- `augment`: the mirrored copy of every transition joins the update; the mirrored action under the
+  mirrored observation has the original's advantage, return and behaviour probability. Exact for a
+  symmetric policy; from an asymmetric one the mirrored ratios are far from 1.
+- `loss` (Yu et al. 2018): a mirror loss ‖μ(M s) − M μ(s)‖² pulls the actor towards symmetry, and the
+  critic also fits the returns at the mirrored observations (V(M s) = V(s)).
 """
 
 from __future__ import annotations
@@ -131,3 +134,16 @@ def augment_minibatch(mb: dict, symmetry: Symmetry) -> dict:
         else:
             out[key] = torch.cat([value] * symmetry.copies)
     return out
+
+
+def mirror_losses(policy, obs: torch.Tensor, mean: torch.Tensor, returns: torch.Tensor, symmetry: Symmetry):
+    """(actor loss, critic loss): mean ‖μ(M_g s) − M_g μ(s)‖² over the elements g, and the critic's
+    squared error on the returns at the mirrored observations."""
+    if not symmetry.observation_maps:
+        zero = mean.sum() * 0.0
+        return zero, zero
+    mirrored_obs = torch.cat([m(obs) for m in symmetry.observation_maps])
+    target = torch.cat([m(mean) for m in symmetry.action_maps])
+    actor = (policy.actor(mirrored_obs) - target).square().sum(-1).mean()
+    critic = (policy.value(mirrored_obs) - returns.repeat(len(symmetry.observation_maps))).square().mean()
+    return actor, critic

@@ -148,12 +148,15 @@ class Trainer:
             from .transfer import load_initial_networks
             self.policy.load_state_dict(load_initial_networks(config.init_from, describe_env(self.env), self.obs_dim,
                                                               self.act_dim, config.hidden_sizes))
-        augment = None
+        augment = mirror = None
         if config.symmetry != "none":
             from .symmetry import augment_minibatch, symmetry_for
             symmetry = symmetry_for(describe_env(self.env), config.symmetry)
-            augment = lambda mb: augment_minibatch(mb, symmetry)  # noqa: E731
-        self.ppo = PPO(self.policy, PPOSettings.from_config(config), augment=augment)
+            if config.symmetry_method == "augment":
+                augment = lambda mb: augment_minibatch(mb, symmetry)  # noqa: E731
+            else:
+                mirror = (symmetry, config.symmetry_coef)
+        self.ppo = PPO(self.policy, PPOSettings.from_config(config), augment=augment, mirror=mirror)
         self.storage = RolloutStorage(config.num_steps, config.num_envs, self.obs_dim, self.act_dim, self.device)
         self.curriculum = GridCurriculum(
             design_points(self.env.design_set), num_delegates=config.num_delegates,

@@ -42,7 +42,7 @@ def test_a_run_on_a_wider_set_starts_from_the_earlier_networks(source_run, tmp_p
     t.run()
     t.close()
     last = json.loads((tmp_path / "wide" / "metrics.jsonl").read_text().splitlines()[-1])
-    assert last["train/kl_mirrored"] > 0 and np.isfinite(last["train/kl"])
+    assert last["train/mirror_loss"] > 0 and np.isfinite(last["train/kl"])
     walks = read_walks(tmp_path / "wide")
     assert walks[-1]["designs"] == 2 and set(walks[-1]["walking_by_speed"]) == {"0.2", "0.4"}
     assert walks[-1]["walking"] == walks[-1]["walking_by_speed"]["0.2"]
@@ -50,12 +50,21 @@ def test_a_run_on_a_wider_set_starts_from_the_earlier_networks(source_run, tmp_p
     # a resumed run keeps its settings; only the walking check's designs and speeds may change
     saved = TrainConfig.from_dict(json.loads((tmp_path / "wide" / "config.json").read_text()))
     assert saved.walk_check_speeds == (0.2, 0.4) and saved.symmetry == "full" and saved.init_from == str(run)
+    # the other method: mirrored transitions in the update, the KL of the mirrored copies logged apart
+    augmented = Trainer(dataclasses.replace(config, symmetry_method="augment", walk_check_every=0), tmp_path / "aug",
+                        console=None, tensorboard=False)
+    augmented.run()
+    augmented.close()
+    last = json.loads((tmp_path / "aug" / "metrics.jsonl").read_text().splitlines()[-1])
+    assert last["train/kl_mirrored"] > 0 and "train/mirror_loss" not in last
 
 
 def test_symmetry_and_speed_settings_are_checked(tmp_path):
     from laminate.errors import InputError
     with pytest.raises(InputError, match="symmetry: expected one of none, left-right, full"):
         apply_overrides(TINY, ["symmetry=mirror"])
+    with pytest.raises(InputError, match="symmetry_method: expected one of loss, augment"):
+        apply_overrides(TINY, ["symmetry_method=both"])
     with pytest.raises(InputError, match="walk_check_speeds"):
         apply_overrides(TINY, ["walk_check_speeds=0.2,-1"])
     assert apply_overrides(TINY, ["walk_check_speeds=0.2,0.4,0.6"]).walk_check_speeds == (0.2, 0.4, 0.6)

@@ -43,3 +43,26 @@ def test_shipped_policy_walks_as_many_designs_as_the_readme_says():
     assert len(legs) == trained
     results = check_walking(SHIPPED_DIR, legs, WalkCheck(0.2, 2.0, 0.1))
     assert sum(r["walks"] for r in results) >= walking, format_table(results, WalkCheck())
+
+
+def readme_reach_claim() -> tuple[int, int]:
+    """(walking at ±0.2, walking at ±0.4) on space:40 as the README states them."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    found = re.findall(r"(\d+) of 40 walk at ±0\.2 m/s, (\d+) of 40 at ±0\.4 m/s", text)
+    assert len(found) == 1, f"the README should state once how many of space:40 walk at ±0.2 and ±0.4, found {found}"
+    return int(found[0][0]), int(found[0][1])
+
+
+def test_shipped_policy_reaches_the_speeds_the_readme_states_on_space_40():
+    """`legs walk shipped --designs space:40 --speeds 0.2,0.4`: at least as many legs walk both ways
+    at each speed as the README states."""
+    from learn.walkcheck import check_reach
+    from simulate.designs import DesignSet
+
+    at_02, at_04 = readme_reach_claim()
+    reach = check_reach(SHIPPED_DIR, DesignSet.space(40).legs, (0.2, 0.4), yaw_rates=())
+    counts = [s["walking"] for s in reach["speeds"]]
+    assert counts[0] >= at_02 and counts[1] >= at_04, f"walking at ±0.2, ±0.4 m/s: {counts}"

@@ -174,3 +174,29 @@ def test_augmented_minibatch_holds_each_mirror_with_the_original_statistics():
     torch.testing.assert_close(out["actions"][3 * n:], sym.action_maps[2](mb["actions"]))
     torch.testing.assert_close(out["advantages"][2 * n:3 * n], mb["advantages"])
     assert (out["stds"] > 0).all()
+
+
+def test_mirror_loss_vanishes_only_for_a_symmetric_policy():
+    from learn.symmetry import mirror_losses
+
+    sym = _maps()
+    torch.manual_seed(0)
+    net = ActorCritic(37, 8)
+    for p in net.parameters():
+        p.data.normal_(0, 0.3)
+    obs = torch.randn(16, 37)
+    actor, critic = mirror_losses(net, obs, net.actor(obs), net.value(obs).detach(), sym)
+    assert actor.item() > 1e-3 and critic.item() > 0
+
+    class Symmetrised(torch.nn.Module):  # the group average of an actor is symmetric by construction
+        def __init__(self, inner):
+            super().__init__()
+            self.inner = inner
+
+        def forward(self, x):
+            outs = [self.inner(x)] + [ma(self.inner(mo(x))) for mo, ma in zip(sym.observation_maps, sym.action_maps)]
+            return torch.stack(outs).mean(0)
+
+    net.actor = Symmetrised(net.actor)
+    actor, _ = mirror_losses(net, obs, net.actor(obs), net.value(obs).detach(), sym)
+    assert actor.item() < 1e-10
