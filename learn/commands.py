@@ -130,7 +130,8 @@ class _StopRequest:
         if threading.current_thread() is threading.main_thread():
             for name in self.SIGNALS:
                 sig = getattr(signal, name)
-                self._previous[sig] = signal.signal(sig, self._handle)
+                if signal.getsignal(sig) is not signal.SIG_IGN:  # e.g. nohup, `&`: an ignored signal stays so
+                    self._previous[sig] = signal.signal(sig, self._handle)
         train_update = self.trainer.train_update
 
         def guarded():  # Trainer.run calls this at the start of every update
