@@ -158,7 +158,7 @@ def _train(args, config) -> int:
     trainer = Trainer(config, args.out, resume=args.resume)
     print(f"legs train: {config.task}, {config.num_envs} envs x {config.num_steps} steps, "
           f"{trainer.curriculum.num_delegates} delegates, device {trainer.device}, {trainer.threads} torch threads; "
-          f"update {trainer.update}/{config.max_updates} -> {Path(args.out)}", flush=True)
+          f"at update {trainer.update} of max_updates {config.max_updates} -> {Path(args.out)}", flush=True)
     resume = f"`legs train --out {args.out} --resume`"
     stop = _StopRequest(trainer)
     try:

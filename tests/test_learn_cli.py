@@ -16,11 +16,12 @@ def test_train_resume_export(tmp_path, capsys):
     run = tmp_path / "run"
     assert main(["train", "--preset", "quick", "--out", str(run), "--updates", "2", *TOY]) == 0
     out = capsys.readouterr().out
-    assert "update 2/10" in out and "ETA" in out and "samples/s" in out
+    # the bar counts this invocation's --updates, the run's limit shown beside it
+    assert "update 2/2 (max_updates 10)" in out and "[####################]" in out and "ETA" in out and "samples/s" in out
     assert (run / "checkpoint.pt").exists() and (run / "config.json").exists()
     assert list((run / "tensorboard").iterdir())
     assert main(["train", "--out", str(run), "--resume", "--updates", "1"]) == 0
-    assert "update 3/10" in capsys.readouterr().out
+    assert "update 3/3 (max_updates 10)" in capsys.readouterr().out
     metrics = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
     assert [m["update"] for m in metrics] == [1, 2, 3]
     assert {"train/kl", "train/learning_rate", "train/entropy", "perf/samples_per_s_rollout",
