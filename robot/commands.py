@@ -36,8 +36,10 @@ def safety_arguments(p) -> None:
     """The safety and timing options of every command that runs a policy on the robot."""
     p.add_argument("--soft-start", type=float, default=2.0, metavar="S", help="ramp to standing (default 2 s)")
     p.add_argument("--tilt-limit", type=float, default=45.0, metavar="DEG", help="stop beyond this tilt (default 45)")
-    p.add_argument("--min-voltage", type=float, default=9.9, metavar="V", help="stop below this battery voltage")
-    p.add_argument("--max-temperature", type=float, default=70.0, metavar="C", help="stop above this servo temperature")
+    p.add_argument("--min-voltage", type=float, default=9.9, metavar="V",
+                   help="stop below this battery voltage (default 9.9 V)")
+    p.add_argument("--max-temperature", type=float, default=70.0, metavar="C",
+                   help="stop above this servo temperature (default 70 C)")
     p.add_argument("--watchdog", type=float, default=0.1, metavar="S", help="servo bus watchdog (default 0.1 s)")
     p.add_argument("--max-missed-reads", type=int, default=3, metavar="N",
                    help="stop after N missed reads in a row (default 3; the ones before hold the last goals)")
@@ -96,7 +98,7 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_run)
 
     p = rs.add_parser("replay", help="summary and plots of a tick log")
-    p.add_argument("log", metavar="LOG")
+    p.add_argument("log", metavar="LOG", help="a tick log written by `legs robot run` or `legs robot virtual`")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", default=None, metavar="PNG", help="write velocity/tracking/power/timing plots")
     p.set_defaults(func=cmd_replay)
@@ -109,7 +111,7 @@ def register(sub) -> None:
     p.add_argument("--battery-v", type=float, default=11.1, help="battery voltage (default 11.1)")
     p.add_argument("--temperature-c", type=float, default=30.0, help="servo temperature (default 30)")
     p.add_argument("--missing", type=int, nargs="*", default=(), metavar="ID", help="ids that do not answer")
-    p.add_argument("--start-roll-deg", type=float, default=0.0, help="start rolled by this angle")
+    p.add_argument("--start-roll-deg", type=float, default=0.0, help="start rolled by this angle (degrees, default 0)")
     p.add_argument("--imu-fault", choices=["zeros"], default=None, help="the IMU reports zeros")
     p.add_argument("--stats", default=None, metavar="FILE", help="write the bus counters as JSON when stopped")
     p.set_defaults(func=cmd_virtual)

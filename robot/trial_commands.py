@@ -49,7 +49,7 @@ def register_analysis(rs) -> None:
     p.add_argument("--forward-axis", default="+X", help="the rigid body's axis along the robot's forward (default +X)")
     p.add_argument("--up-axis", default="+Y", help="the rigid body's axis along the robot's up (default +Y)")
     p.add_argument("--pivot-offset", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar=("X", "Y", "Z"),
-                   help="the robot's body origin from the rigid body's pivot, body frame (m)")
+                   help="the robot's body origin from the rigid body's pivot, body frame (m, default 0 0 0)")
     p.add_argument("--max-clock-error", type=float, default=1.0, metavar="S",
                    help="how far the laptop's and the capture PC's clocks may disagree (default 1 s)")
     p.add_argument("--no-gyro-align", action="store_true", help="align by the clocks only")

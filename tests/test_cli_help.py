@@ -20,10 +20,6 @@ OWNED_ELSEWHERE = {
     # curate/commands.py
     "legs eval --episodes", "legs eval --envs", "legs eval --workers", "legs eval --seed",
     "legs pipeline --episodes", "legs pipeline --workers", "legs pipeline --seed",
-    # robot/commands.py
-    "legs robot run --min-voltage", "legs robot run --max-temperature", "legs robot replay log",
-    "legs robot virtual --start-roll-deg", "legs robot trials --min-voltage", "legs robot trials --max-temperature",
-    "legs robot analyse --pivot-offset",
 }
 
 
