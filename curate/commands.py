@@ -38,12 +38,12 @@ def _register_eval(sub) -> None:
                    help="episodes per cell: all of them with --full, at most this many with early stopping (<= 100)")
     p.add_argument("--full", action="store_true", help="no early stopping: every cell takes --episodes episodes")
     # early-stopping options: None = curate.evaluate.EvalSettings' default (the one stated in the help)
-    p.add_argument("--min-episodes", type=int, default=None, metavar="N", help="episodes before a cell may stop (8)")
+    p.add_argument("--min-episodes", type=int, default=None, metavar="N", help="episodes before a cell may stop (6)")
     p.add_argument("--max-episodes", type=int, default=None, metavar="N",
                    help="a cell still undecided after N episodes is decided by its mean (100)")
     p.add_argument("--alpha", type=float, default=None, help="error probability per side of the betting test (0.05)")
     p.add_argument("--agree-z", type=float, default=None, metavar="Z",
-                   help="also stop a cell once the full mode's mean is predicted Z standard errors from r_th (0 = off, the default)")
+                   help="also stop a cell once the full mode's mean is predicted Z standard errors from r_th (2.5; 0 = off)")
     p.add_argument("--cot-error", type=float, default=None, metavar="R",
                    help="feasible moving cells run on until their COT's standard error is R of it (0.02; 0 = off)")
     _cell_arguments(p)
@@ -51,6 +51,8 @@ def _register_eval(sub) -> None:
     p.add_argument("--workers", type=int, default=1, metavar="N", help="worker processes, designs spread over them")
     p.add_argument("--ray", default=None, metavar="ADDRESS", help="spread designs over Ray: 'local' or a cluster address")
     p.add_argument("--resume", action="store_true", help="continue a killed evaluation in DIR")
+    p.add_argument("--record-episodes", action="store_true",
+                   help="also write DIR/eval_episodes.jsonl, every decided cell's per-episode values")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=_run_eval)
 
@@ -71,7 +73,7 @@ def _run_eval(args) -> int:
     pairs = design_pairs(args.designs)
     with hold_run_folder(args.out, f"legs eval --out {args.out}" + (" --resume" if args.resume else "")):
         result = evaluate(pairs, policy, args.out, settings, workers=args.workers, ray_address=args.ray,
-                          resume=args.resume)
+                          resume=args.resume, record_episodes=args.record_episodes)
     with open(f"{args.out}/summary.json") as fh:
         print(format_summary(json.load(fh)))
     print(f"legs eval: {len(result.cells)} cells of {len(result.designs)} designs -> {args.out}/eval_cells.csv"

@@ -72,10 +72,10 @@ class EvalSettings:
     wz_cells: tuple[int, int] = (-2, 2)
     episodes: int = 100  # full mode: every cell; early stopping: never more than this either
     full: bool = False
-    min_episodes: int = 8
+    min_episodes: int = 6
     max_episodes: int = 100  # early stopping: a cell the test has not decided by then is decided by its mean
     alpha: float = 0.05
-    agree_z: float = 0.0  # early stopping: also stop once the full mode's decision is predicted (0 = off)
+    agree_z: float = 2.5  # early stopping: also stop once the full mode's decision is predicted (0 = off)
     seed: int = 0
     episode_s: float = 2.0
     steady_from_s: float = 1.0
@@ -114,7 +114,8 @@ class EvalSettings:
     def result_key(self) -> dict:
         """The settings the cells depend on (checked on --resume)."""
         d = asdict(self)
-        for k in ("num_envs", "chunk") + (("cot_rel_error", "max_episodes", "agree_z") if self.full else ()):
+        early_only = ("min_episodes", "max_episodes", "alpha", "agree_z", "cot_rel_error")  # full mode ignores them
+        for k in ("num_envs", "chunk") + (early_only if self.full else ()):
             d.pop(k)
         d["vx_cells"], d["wz_cells"] = list(self.vx_cells), list(self.wz_cells)
         return d

@@ -183,6 +183,7 @@ def test_early_settings_are_checked_and_kept_out_of_the_full_mode_key():
         EvalSettings(agree_z=-1.0)
     with pytest.raises(InputError, match="--alpha"):
         EvalSettings(alpha=0.6)
-    assert EvalSettings(full=True).result_key() == EvalSettings(full=True, max_episodes=20, agree_z=1.0).result_key()
+    assert EvalSettings(full=True).result_key() == EvalSettings(full=True, max_episodes=20, agree_z=1.0, alpha=0.1,
+                                                                min_episodes=3, cot_rel_error=0.0).result_key()
     assert EvalSettings().result_key() != EvalSettings(max_episodes=20).result_key()
     assert EvalSettings(max_episodes=20, episodes=12).test().max_episodes == 12  # never past --episodes

@@ -68,10 +68,14 @@ def cpu_seconds() -> float:
     return a.ru_utime + a.ru_stime + b.ru_utime + b.ru_stime
 
 
-def finished_full(pairs, out: Path):
-    """A finished full-mode folder's cells and timing (read, not resumed), or None."""
-    cells_csv, record = out / "eval_cells.csv", out / "bench_timing.json"
-    if not (cells_csv.exists() and record.exists()):
+def finished(pairs, out: Path, settings):
+    """A finished evaluation folder's cells and timing (read, not resumed), or None: the same
+    designs and settings, and its bench_timing.json."""
+    cells_csv, record, summ = out / "eval_cells.csv", out / "bench_timing.json", out / "summary.json"
+    if not (cells_csv.exists() and record.exists() and summ.exists()):
+        return None
+    got = json.loads(summ.read_text())["settings"]
+    if {k: got.get(k) for k in settings.result_key()} != json.loads(json.dumps(settings.result_key())):
         return None
     cells = read_cells(cells_csv)
     if {tuple(c.design) for c in cells} != {tuple(p[0]) for p in pairs}:
@@ -80,7 +84,11 @@ def finished_full(pairs, out: Path):
 
 
 def timed_evaluate(pairs, policy, out: Path, settings, raw_rate: float, record_episodes: bool = False) -> tuple:
-    """evaluate() with its timing, or the timing recorded when this folder's evaluation was computed."""
+    """evaluate() with its timing, or the timing recorded when this folder's evaluation was computed
+    (a finished folder of the same settings is read as it is)."""
+    done = finished(pairs, out, settings)
+    if done is not None:
+        return done
     record = out / "bench_timing.json"
     known = json.loads(record.read_text()) if record.exists() else None
     t0, c0 = time.perf_counter(), cpu_seconds()
@@ -99,7 +107,7 @@ def timed_evaluate(pairs, policy, out: Path, settings, raw_rate: float, record_e
 
 def full_mode(pairs, policy, out: Path, settings, raw_rate: float) -> tuple:
     """The full-mode cells of `pairs` (a finished folder read as it is) and their timing."""
-    return finished_full(pairs, out) or timed_evaluate(pairs, policy, out, settings, raw_rate, record_episodes=True)
+    return timed_evaluate(pairs, policy, out, settings, raw_rate, record_episodes=True)
 
 
 def replay(designs, settings, episodes_path: Path):
