@@ -35,7 +35,7 @@ def _register_eval(sub) -> None:
     p.add_argument("--designs", required=True, metavar="SPEC", help="'space', 'space:N' or a designs CSV")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
     p.add_argument("--episodes", type=int, default=100, metavar="N",
-                   help="episodes per cell: all of them with --full, at most this many with early stopping (<= 100)")
+                   help="episodes per cell: all of them with --full, at most this many with early stopping (<= 100; default 100)")
     p.add_argument("--full", action="store_true", help="no early stopping: every cell takes --episodes episodes")
     # early-stopping options: None = curate.evaluate.EvalSettings' default (the one stated in the help)
     p.add_argument("--min-episodes", type=int, default=None, metavar="N", help="episodes before a cell may stop (6)")
@@ -47,13 +47,13 @@ def _register_eval(sub) -> None:
     p.add_argument("--cot-error", type=float, default=None, metavar="R",
                    help="feasible moving cells run on until their COT's standard error is R of it (0.02; 0 = off)")
     _cell_arguments(p)
-    p.add_argument("--envs", type=int, default=128, metavar="N", help="batched environments (shared by the workers)")
-    p.add_argument("--workers", type=int, default=1, metavar="N", help="worker processes, designs spread over them")
+    p.add_argument("--envs", type=int, default=128, metavar="N", help="batched environments (shared by the workers; default 128)")
+    p.add_argument("--workers", type=int, default=1, metavar="N", help="worker processes, designs spread over them (default 1)")
     p.add_argument("--ray", default=None, metavar="ADDRESS", help="spread designs over Ray: 'local' or a cluster address")
     p.add_argument("--resume", action="store_true", help="continue a killed evaluation in DIR")
     p.add_argument("--record-episodes", action="store_true",
                    help="also write DIR/eval_episodes.jsonl, every decided cell's per-episode values")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of every episode (with design, cell, episode index; default 0)")
     p.set_defaults(func=_run_eval)
 
 
@@ -149,12 +149,12 @@ def _register_pipeline(sub) -> None:
     p.add_argument("--policy", default="shipped", metavar="POLICY",
                    help="exported policy folder, checkpoint / run folder, or 'shipped' (default)")
     p.add_argument("--full", action="store_true", help="evaluate every cell with all --episodes (no early stopping)")
-    p.add_argument("--episodes", type=int, default=100, metavar="N", help="episodes per cell, at most (<= 100)")
+    p.add_argument("--episodes", type=int, default=100, metavar="N", help="episodes per cell, at most (<= 100; default 100)")
     _cell_arguments(p)
-    p.add_argument("--workers", type=int, default=1, metavar="N", help="evaluation worker processes")
+    p.add_argument("--workers", type=int, default=1, metavar="N", help="evaluation worker processes (default 1)")
     p.add_argument("--ray", default=None, metavar="ADDRESS", help="spread the evaluation over Ray: 'local' or an address")
     p.add_argument("--resume", action="store_true", help="continue a killed run's evaluation")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of every episode (with design, cell, episode index; default 0)")
     p.add_argument("--no-fab", action="store_true", help="skip the fabrication files and MJCF of the selected designs")
     p.set_defaults(func=_run_pipeline)
 

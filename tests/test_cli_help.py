@@ -14,15 +14,6 @@ from laminate import cli
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# Options whose help lives in files other sessions own (issue 16); each is reported to its owner.
-# They xfail (not strict) until fixed; every other option must pass.
-OWNED_ELSEWHERE = {
-    # curate/commands.py
-    "legs eval --episodes", "legs eval --envs", "legs eval --workers", "legs eval --seed",
-    "legs pipeline --episodes", "legs pipeline --workers", "legs pipeline --seed",
-}
-
-
 def _walk(parser, path):
     """(command path, action) of every argument of every command under `parser`, -h excepted."""
     for action in parser._actions:
@@ -52,18 +43,12 @@ def _shows_default(action) -> bool:
 ARGUMENTS = {_name(p, a): a for p, a in _walk(cli.build_parser(), "legs")}
 
 
-def _params():
-    return [pytest.param(n, marks=pytest.mark.xfail(reason="help text owned by another session (issue 16)",
-                                                    strict=False) if n in OWNED_ELSEWHERE else ()) for n in ARGUMENTS]
-
-
 def test_the_walk_sees_every_command():
     names = {n.rsplit(" ", 1)[0] for n in ARGUMENTS}
     assert {"legs solve", "legs check", "legs prbm", "legs span", "legs sim video", "legs play", "legs train"} <= names
-    assert OWNED_ELSEWHERE <= set(ARGUMENTS), OWNED_ELSEWHERE - set(ARGUMENTS)  # no stale entry
 
 
-@pytest.mark.parametrize("name", _params())
+@pytest.mark.parametrize("name", sorted(ARGUMENTS))
 def test_every_option_has_help_and_shows_its_default(name):
     action = ARGUMENTS[name]
     assert action.help and action.help.strip() and action.help is not argparse.SUPPRESS, f"{name}: no help text"
