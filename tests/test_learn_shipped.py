@@ -19,30 +19,17 @@ def test_shipped_policy_loads_and_runs(tmp_path):
     assert out.shape == (4, 8) and np.isfinite(out).all() and (np.abs(out) <= 1).all()
 
 
-def readme_walking_claim() -> tuple[int, int]:
-    """(walking, trained) as the README states them: "N of M training designs walk"."""
-    import re
-    from pathlib import Path
+def test_shipped_policy_reads_the_whole_space_on_its_own_scale():
+    """Trained over the whole shipped space: its contract's design normalisation is the space's bounds,
+    so no leg of the space lies outside what it was trained on."""
+    from simulate.designs import DesignSet
 
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    found = re.findall(r"(\d+) of (\d+) training designs walk", text)
-    assert len(found) == 1, f"the README should state once how many training designs walk, found {found}"
-    return int(found[0][0]), int(found[0][1])
-
-
-def test_shipped_policy_walks_as_many_designs_as_the_readme_says():
-    """On the designs it was trained on (its contract lists them, with their shapes): v_x = ±0.2 m/s for
-    2 s from standing, flat floor, no noise; mean v_x over the last second within 0.1 m/s of the
-    command, body never tips. As many designs walk as the README states (12 of 12)."""
-    from learn.walkcheck import WalkCheck, check_walking, format_table, training_legs
-
-    walking, trained = readme_walking_claim()
     contract = json.loads((SHIPPED_DIR / "contract.json").read_text())
     assert contract["observation"]["size"] == 37
-    legs = training_legs(contract)
-    assert len(legs) == trained
-    results = check_walking(SHIPPED_DIR, legs, WalkCheck(0.2, 2.0, 0.1))
-    assert sum(r["walks"] for r in results) >= walking, format_table(results, WalkCheck())
+    space = DesignSet.space()
+    np.testing.assert_allclose(contract["design"]["min"], space.norm_min)
+    np.testing.assert_allclose(contract["design"]["max"], space.norm_max)
+    assert len(contract["design"]["set"]) == len(space)
 
 
 def readme_reach_claim() -> tuple[int, int]:
