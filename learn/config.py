@@ -195,22 +195,23 @@ def _coerce(name: str, kind, value, source: str = "--set"):
     if kind is str:
         return str(value)
     if name == "hidden_sizes":
-        items = value.split(",") if isinstance(value, str) else list(value)
-        try:
-            return tuple(int(str(v).strip()) for v in items if str(v).strip())
-        except ValueError:
-            raise InputError(f"{where}: expected comma-separated layer sizes like 512,256,128, got {value!r}") from None
+        return _number_list(value, int, f"{where}: expected comma-separated layer sizes like 512,256,128")
     if name == "walk_check_speeds":
-        items = value.split(",") if isinstance(value, str) else list(value)
-        try:
-            return tuple(float(str(v).strip()) for v in items if str(v).strip())
-        except ValueError:
-            raise InputError(f"{where}: expected comma-separated speeds in m/s like 0.2,0.4, got {value!r}") from None
+        return _number_list(value, float, f"{where}: expected comma-separated speeds in m/s like 0.2,0.4")
     if name == "env":
         if not isinstance(value, dict):
             raise InputError(f"{where}: expected an object of EnvConfig fields, got {value!r}")
         return tuple(value.items())
     raise InputError(f"{where}: cannot set this key")  # pragma: no cover - every field type is handled
+
+
+def _number_list(value, convert, expected: str) -> tuple:
+    """A comma-separated string (or a list) as a tuple of numbers; InputError "{expected}, got ..."."""
+    items = value.split(",") if isinstance(value, str) else list(value)
+    try:
+        return tuple(convert(str(v).strip()) for v in items if str(v).strip())
+    except ValueError:
+        raise InputError(f"{expected}, got {value!r}") from None
 
 
 def preset_names() -> list[str]:

@@ -171,6 +171,7 @@ class Trainer:
         self.elapsed_s = 0.0
         self.episode_return = np.zeros(config.num_envs)
         self._last_episode: dict = {}  # newest episode statistics, for the console
+        self._walk_legs = None  # the walking check's legs when they are not the training designs (built once)
 
         if checkpoint is not None:
             self._restore(checkpoint)
@@ -295,17 +296,16 @@ class Trainer:
         import tempfile
 
         from .export import export_checkpoint
-        from .walkcheck import WalkCheck, check_walking
+        from .walkcheck import WalkCheck, check_reach
 
         state = self.state()
         legs = self._walk_check_legs()
         t0 = time.perf_counter()
-        by_speed = {}
         # building the exported network draws initial weights: keep torch's RNG where training left it
         with tempfile.TemporaryDirectory() as tmp, torch.random.fork_rng(devices=[]):
             export_checkpoint(state, tmp)
-            for v in self.config.walk_check_speeds:
-                by_speed[v] = check_walking(tmp, legs, WalkCheck(speed_mps=v))
+            reach = check_reach(tmp, legs, self.config.walk_check_speeds, (), WalkCheck())  # one model per leg
+        by_speed = {s["speed_mps"]: s["results"] for s in reach["speeds"]}
         first = self.config.walk_check_speeds[0]
         record = {"update": self.update, "global_step": self.global_step,
                   "walking": sum(r["walks"] for r in by_speed[first]), "designs": len(legs),
@@ -337,7 +337,7 @@ class Trainer:
     def _walk_check_legs(self):
         if not self.config.walk_check_designs:
             return self.env.design_set.legs
-        if getattr(self, "_walk_legs", None) is None:
+        if self._walk_legs is None:
             from simulate.designs import DesignSet
             self._walk_legs = DesignSet.from_spec(self.config.walk_check_designs).legs
         return self._walk_legs

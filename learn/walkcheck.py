@@ -84,18 +84,8 @@ def _passes(w: dict, tolerance: float, axis: int) -> bool:
 
 
 def check_walking(folder, legs, check: WalkCheck = WalkCheck(), progress=None) -> list[dict]:
-    """One result per leg: its design vector, the two walks, and whether it walks."""
-    results = []
-    t0 = time.perf_counter()
-    for i, leg in enumerate(legs):
-        walks = _drive(folder, leg, [(check.speed_mps, 0.0), (-check.speed_mps, 0.0)], check)
-        ok = all(_passes(w, check.tolerance_mps, 0) for w in walks)
-        results.append({"design": leg.design.as_array().tolist(), "walks": ok,
-                        "mean_vx_mps": [w["mean_vx_mps"] for w in walks],
-                        "max_tilt_rad": [w["max_tilt_rad"] for w in walks],
-                        "tipped": [w["tipped"] for w in walks]})
-        _report(progress, i, len(legs), t0)
-    return results
+    """One result per leg: its design vector, the two walks (±check.speed_mps), and whether it walks."""
+    return check_reach(folder, legs, [check.speed_mps], (), check, progress=progress)["speeds"][0]["results"]
 
 
 def _report(progress, i: int, n: int, t0: float) -> None:
@@ -126,8 +116,9 @@ def check_reach(folder, legs, speeds, yaw_rates=(0.2, 0.4), check: WalkCheck = W
         for leg, walks in zip(legs, per_leg):
             pair = walks[2 * k: 2 * k + 2]
             results.append({"design": leg.design.as_array().tolist(),
-                             "walks": all(_passes(w, check.tolerance_mps, 0) for w in pair),
-                             "mean_vx_mps": [w["mean_vx_mps"] for w in pair], "tipped": [w["tipped"] for w in pair]})
+                            "walks": all(_passes(w, check.tolerance_mps, 0) for w in pair),
+                            "mean_vx_mps": [w["mean_vx_mps"] for w in pair],
+                            "max_tilt_rad": [w["max_tilt_rad"] for w in pair], "tipped": [w["tipped"] for w in pair]})
         out["speeds"].append({"speed_mps": v, "walking": sum(r["walks"] for r in results), "results": results})
     base = 2 * len(speeds)
     for k, w_cmd in enumerate(yaw_rates):
