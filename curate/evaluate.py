@@ -612,30 +612,26 @@ class EvalResult:
 
 
 class _Progress:
-    """A line every `every_s`: designs done, cells decided, episodes/s, ETA."""
+    """A line every `every_s`: designs done, cells decided, episodes/s, ETA (laminate.progress draws it)."""
 
     def __init__(self, total_designs: int, stream=None, every_s: float = 2.0):
-        self.total, self.stream, self.every = total_designs, stream, every_s
-        self.t0 = self.last = time.perf_counter()
+        from laminate.progress import ProgressLine
+
+        self.total = total_designs
+        self.line = None if stream is None else ProgressLine(stream, every_s)
+        self.t0 = time.perf_counter()
         self.designs_done = self.cells = self.episodes = 0
         self.base_designs = 0
 
     def show(self, final: bool = False) -> None:
-        if self.stream is None:
+        if self.line is None or not (final or self.line.due()):
             return
-        now = time.perf_counter()
-        if not final and now - self.last < self.every:
-            return
-        self.last = now
-        el = max(now - self.t0, 1e-9)
+        el = max(time.perf_counter() - self.t0, 1e-9)
         done = self.designs_done
         new = max(done - self.base_designs, 0)
         eta = f"{(self.total - done) * el / new:6.0f} s" if new and done < self.total else ("0 s" if final else "?")
-        line = (f"eval: designs {done}/{self.total} | cells decided {self.cells} | "
-                f"{self.episodes / el:6.1f} episodes/s | ETA {eta}")
-        tty = getattr(self.stream, "isatty", lambda: False)()
-        self.stream.write(("\r" + line + ("\n" if final else "")) if tty else line + "\n")
-        self.stream.flush()
+        self.line.show(f"eval: designs {done}/{self.total} | cells decided {self.cells} | "
+                       f"{self.episodes / el:6.1f} episodes/s | ETA {eta}", final=final)
 
 
 def evaluate(pairs: Sequence[tuple], policy: Policy, out_dir: str | Path, settings: EvalSettings = EvalSettings(),
