@@ -36,11 +36,16 @@ from .storage import RolloutStorage
 
 METRICS_NAME = "metrics.jsonl"
 TENSORBOARD_DIR = "tensorboard"
-# Keys a resumed run may change: they do not alter what is learnt.
 WALKS_NAME = "walks.jsonl"
 BEST_NAME = "best.pt"
+RESUMES_NAME = "resumes.jsonl"
+# Keys a resumed run may change. The first do not alter what is learnt; the PPO settings after them change
+# only the updates still to come (nothing saved depends on them), and each such change is journalled in
+# resumes.jsonl with the update it took effect at, so a run's history stays readable.
 RESUME_MUTABLE = ("max_updates", "checkpoint_every", "log_every", "walk_check_every", "walk_check_designs",
                   "walk_check_speeds", "device", "torch_threads")
+RESUME_TUNABLE = ("num_epochs", "num_minibatches", "entropy_coef", "desired_kl", "lr_min", "lr_max", "lr_factor",
+                  "clip_coef", "max_grad_norm", "symmetry_coef")
 
 
 # -- set-up helpers ----------------------------------------------------------------------------------
@@ -126,12 +131,15 @@ class Trainer:
             if not self.checkpoint_path.exists():
                 raise InputError(f"--resume: {self.checkpoint_path} does not exist; start without --resume")
             checkpoint = load_checkpoint(self.checkpoint_path)
-            config = merge_resume_config(TrainConfig.from_dict(checkpoint["config"], "checkpoint config"), config)
+            saved = TrainConfig.from_dict(checkpoint["config"], "checkpoint config")
+            config = merge_resume_config(saved, config)
         elif self.checkpoint_path.exists():
             raise InputError(f"--out: {self.out_dir} already holds a run ({CHECKPOINT_NAME}); "
                              "continue it with --resume or choose another folder")
         self.config = config
         self.console = console
+        if checkpoint is not None:
+            self._journal_tuning(saved, config, checkpoint["update"])
         self.threads = set_torch_threads(config.torch_threads)
         self.device = resolve_device(config.device)
         torch.manual_seed(config.seed)
@@ -185,6 +193,23 @@ class Trainer:
             from torch.utils.tensorboard import SummaryWriter
             self.writer = SummaryWriter(str(self.out_dir / TENSORBOARD_DIR), purge_step=self.global_step or None)
         self._trim_metrics()
+
+    def _journal_tuning(self, saved: TrainConfig, config: TrainConfig, update: int) -> None:
+        """Record PPO settings changed on this resume (resumes.jsonl, entries from later updates dropped, as
+        the run goes on from `update`) and keep config.json the settings now in force."""
+        changed = {k: [getattr(saved, k), getattr(config, k)] for k in RESUME_TUNABLE
+                   if getattr(saved, k) != getattr(config, k)}
+        path = self.out_dir / RESUMES_NAME
+        old = path.read_text() if path.exists() else ""
+        kept = "".join(ln + "\n" for ln in old.splitlines() if ln.strip() and json.loads(ln)["update"] < update)
+        new = kept + (json.dumps({"update": update, "changed": changed}) + "\n" if changed else "")
+        if new != old:
+            atomic_write(path, new)
+        atomic_write(self.out_dir / "config.json", config.to_json())
+        if changed and self.console is not None:
+            said = ", ".join(f"{k} {a} -> {b}" for k, (a, b) in changed.items())
+            print(f"legs train: from update {update} on: {said} (journalled in {path})", flush=True,
+                  file=sys.stdout if self.console == "stdout" else self.console)
 
     def _reset_options(self) -> dict | None:
         """First episodes of the quadruped cut at random lengths (as rsl_rl's random initial episode
@@ -442,12 +467,13 @@ def merge_resume_config(saved: TrainConfig, requested: TrainConfig | None) -> Tr
     if requested is None:
         return saved
     changes, refused = {}, []
+    allowed = RESUME_MUTABLE + RESUME_TUNABLE
     for f in dataclasses.fields(TrainConfig):
         new, old = getattr(requested, f.name), getattr(saved, f.name)
         if new != old:
-            (changes.__setitem__(f.name, new) if f.name in RESUME_MUTABLE else refused.append(f.name))
+            (changes.__setitem__(f.name, new) if f.name in allowed else refused.append(f.name))
     if refused:
-        raise InputError(f"--resume: cannot change {', '.join(refused)} of a run (only {', '.join(RESUME_MUTABLE)}); "
+        raise InputError(f"--resume: cannot change {', '.join(refused)} of a run (only {', '.join(allowed)}); "
                          "start a new run in another folder")
     return dataclasses.replace(saved, **changes)
 

@@ -69,3 +69,22 @@ def test_not_a_checkpoint_is_an_input_error(tmp_path):
     bad.write_bytes(b"not a checkpoint")
     with pytest.raises(InputError, match="not a readable checkpoint"):
         load_checkpoint(bad)
+
+
+def test_resume_may_retune_ppo_and_journals_it(tmp_path):
+    import dataclasses
+    import json
+    t = Trainer(CFG, tmp_path, console=None, tensorboard=False)
+    t.run(updates=2)
+    fewer = dataclasses.replace(CFG, num_epochs=2, entropy_coef=0.0)
+    r = Trainer(fewer, tmp_path, resume=True, console=None, tensorboard=False)
+    assert r.ppo.settings.num_epochs == 2 and r.config.entropy_coef == 0.0
+    assert json.loads((tmp_path / "config.json").read_text())["num_epochs"] == 2
+    entries = [json.loads(ln) for ln in (tmp_path / "resumes.jsonl").read_text().splitlines()]
+    assert entries == [{"update": 2, "changed": {"num_epochs": [CFG.num_epochs, 2],
+                                                 "entropy_coef": [CFG.entropy_coef, 0.0]}}]
+    r.run(updates=2)
+    # the retuned settings are the run's own from now on: a plain resume keeps them and journals nothing new
+    again = Trainer(None, tmp_path, resume=True, console=None, tensorboard=False)
+    assert again.config.num_epochs == 2
+    assert len((tmp_path / "resumes.jsonl").read_text().splitlines()) == 1
