@@ -14,8 +14,10 @@ the env's `episode_planner` hook, and the policy runs on the whole batch at once
 randomisation, command and noise come from a seed of (seed, design, cell, episode index) alone,
 and a cell is decided from its first episodes in index order, so results do not depend on the
 batch size, the worker count, the order episodes finish in, or Ray. Early stopping
-(curate.sequential) decides most cells well before the full mode's 100 episodes (a feasible cell
-with v_x != 0 runs on until its mean COT is precise to `cot_rel_error`). Decided cells
+(curate.sequential) decides most cells well before the full mode's 100 episodes. The feasible cells
+with v_x != 0 then refine their COTs together, once their design's flood fill is complete: those
+that count in m_COT (kept: their reflections feasible too) take more episodes, the noisiest first,
+until the standard error of m_COT is at most `cot_rel_error` of it. Decided cells
 are appended to a journal (fsync'd) as they come; `resume=True` starts from the journal and ends
 with the same `eval_cells.csv`.
 """
@@ -39,7 +41,7 @@ from laminate.errors import InputError
 from laminate.fileio import atomic_write, ensure_writable_dir, read_journal
 
 from .cells import VX_STEP_MPS, WZ_STEP_RADPS, CellResult, write_cells
-from .sequential import SequentialTest, decide, tracking_threshold
+from .sequential import Decision, SequentialTest, decide, tracking_threshold
 
 JOURNAL = "eval_journal.jsonl"
 CELLS = "eval_cells.csv"
@@ -81,7 +83,7 @@ class EvalSettings:
     steady_from_s: float = 1.0
     num_envs: int = 128
     chunk: int = 4  # episodes a still-undecided cell asks for at a time after its first min_episodes
-    cot_rel_error: float = 0.02  # early stopping: a feasible moving cell runs on until its COT's standard error is this small
+    cot_rel_error: float = 0.02  # early stopping: kept moving cells run on until m_COT's standard error is this share of it
 
     def __post_init__(self):
         object.__setattr__(self, "vx_cells", _cell_range("--vx-cells", self.vx_cells))
@@ -214,7 +216,15 @@ def episode_seeds(seed: int, design: Sequence[float], cell: tuple[int, int], epi
 class _Cell:
     records: dict = field(default_factory=dict)  # episode index -> per-episode values
     launched: int = 0  # episode indices 0..launched-1 handed out
-    wanted: int = 0  # episodes this cell asks for before it is tested again
+    wanted: int = 0  # episodes this cell asks for before it is tested (or, refining, its COT) again
+    decision: Decision | None = None  # set once feasibility is decided; the cell may still refine its COT
+
+    def contiguous(self) -> int:
+        """How many of episodes 0, 1, ... have finished, without a gap."""
+        n = 0
+        while n in self.records:
+            n += 1
+        return n
 
 
 class CellScheduler:
@@ -288,51 +298,83 @@ class CellScheduler:
             return []
         self.episodes_run += 1
         c.records[k] = values
-        n = 0
-        while n in c.records:
-            n += 1
+        n = c.contiguous()
         if n < c.wanted and n < self.test.max_episodes:
             return []
+        if c.decision is not None:  # a cell refining its COT got the episodes it asked for
+            return self._settle(d)
         decision = decide([c.records[e]["score"] for e in range(n)], self.test)
         if decision is None:
             c.wanted = min(max(c.wanted, n) + self.settings.chunk, self.test.max_episodes)
             return []
-        used = decision.episodes
-        if decision.feasible and cell[0] != 0 and self.test.early and self.settings.cot_rel_error > 0:
-            cots = [c.records[e]["cot"] if not c.records[e]["fell"] else math.nan for e in range(n)]
-            used = cot_precise_at(cots, decision.episodes, self.settings.cot_rel_error, self.test.max_episodes)
-            if used is None:
-                c.wanted = min(max(c.wanted, n) + self.settings.chunk, self.test.max_episodes)
-                return []
-        result = cell_result(self.designs[d], cell, [c.records[e] for e in range(used)],
-                             decision.feasible, decision.early)
+        c.decision, c.wanted = decision, decision.episodes
+        refine = decision.feasible and cell[0] != 0 and self.test.early and self.settings.cot_rel_error > 0
+        done = [] if refine else [self._close(key)]
+        if decision.feasible:
+            for di, dj in _NEIGHBOURS:
+                self._open(d, (cell[0] + di, cell[1] + dj))
+        return done + self._settle(d)
+
+    def _close(self, key: tuple) -> CellResult:
+        """Take a decided cell out of the open ones, with its row from its first `wanted` episodes."""
+        c = self.open.pop(key)
+        d, cell = key[0], (key[1], key[2])
+        result = cell_result(self.designs[d], cell, [c.records[e] for e in range(c.wanted)], c.decision.feasible,
+                             c.decision.early)
         if self.keep_episodes:
-            self.episode_log.append((d, cell, [c.records[e] for e in range(n)]))
-        del self.open[key]
+            self.episode_log.append((d, cell, [c.records[e] for e in range(c.contiguous())]))
         self._order.remove(key)
         self._open_per_design[d] -= 1
         self.decided[d][cell] = result
-        if result.feasible:
-            for di, dj in _NEIGHBOURS:
-                self._open(d, (cell[0] + di, cell[1] + dj))
-        return [result]
+        return result
 
+    def _settle(self, d: int) -> list[CellResult]:
+        """Once design d's flood fill is complete and its refining cells (feasible, v_x != 0) have the
+        episodes they asked for: if its m_COT (the mean COT of its kept moving cells) has a standard error
+        above cot_rel_error of itself, ask the cells that contribute most for `chunk` more episodes;
+        otherwise close them all. Decided from episode values alone, so resumes and batch layouts agree."""
+        mine = [(key, c) for key, c in self.open.items() if key[0] == d]
+        if any(c.decision is None or c.contiguous() < c.wanted for _, c in mine):
+            return []
+        feasible = {cell for cell, r in self.decided[d].items() if r.feasible} | {(k[1], k[2]) for k, _ in mine}
+        kept = lambda i, j: all(x in feasible for x in ((-i, j), (i, -j), (-i, -j)))  # noqa: E731
+        counted = [(key, c) for key, c in mine if kept(key[1], key[2])]
+        done = [self._close(key) for key, c in mine if not kept(key[1], key[2])]
+        # cells journalled before a resume hold no episodes: their COT is final (variance 0)
+        final = [r.cot for cell, r in self.decided[d].items() if cell[0] != 0 and math.isfinite(r.cot)
+                 and kept(*cell)]
+        while counted:
+            if all(c.contiguous() >= c.wanted for _, c in counted):  # spare episodes may already be there
+                grown = self._refine(counted, final)
+                if grown:
+                    continue
+                return done + [self._close(key) for key, _ in counted]
+            return done
+        return done
 
-def cot_precise_at(cots: Sequence[float], start: int, rel_error: float, max_episodes: int) -> int | None:
-    """The first episode count n >= start whose COTs (nan: fell) have a standard error of the mean at most
-    rel_error of the mean (max_episodes always is), or None if none of the len(cots) given is yet."""
-    x = np.asarray(cots, dtype=float)
-    ok = np.isfinite(x)
-    v = np.where(ok, x, 0.0)
-    m = np.cumsum(ok)
-    s1, s2 = np.cumsum(v), np.cumsum(v * v)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = s1 / m
-        var = np.maximum(s2 - m * mean ** 2, 0.0) / (m - 1)
-        precise = (m >= 2) & (np.sqrt(var / m) <= rel_error * np.abs(mean))
-    n = np.arange(1, x.size + 1)
-    hit = np.flatnonzero((precise | (n >= max_episodes)) & (n >= start))
-    return int(hit[0]) + 1 if hit.size else None
+    def _refine(self, counted: list, final: list) -> bool:
+        """Raise `wanted` of the cells whose COT means are noisiest if m_COT is not yet precise enough;
+        False when it is (or no cell may take more)."""
+        mean_cot, var_of_mean = [], []
+        for key, c in counted:
+            x = np.array([c.records[e]["cot"] for e in range(c.wanted) if not c.records[e]["fell"]], dtype=float)
+            x = x[np.isfinite(x)]
+            mean_cot.append(x.mean() if x.size else math.nan)
+            var_of_mean.append(x.var(ddof=1) / x.size if x.size >= 2 else math.inf)
+        cots = np.array(mean_cot + final)
+        m = float(np.nanmean(cots)) if np.isfinite(cots).any() else math.nan
+        var_m = np.array(var_of_mean)
+        budget = (self.settings.cot_rel_error * m * len(cots)) ** 2  # allowed Σ var of the cell means
+        room = np.array([c.wanted < self.test.max_episodes for _, c in counted])
+        if not math.isfinite(m) or var_m.sum() <= budget or not room.any():
+            return False
+        more = room & (var_m > budget / len(counted))
+        if not more.any():
+            more = room & (var_m == var_m[room].max())
+        for (key, c), grow in zip(counted, more):
+            if grow:
+                c.wanted = min(c.wanted + self.settings.chunk, self.test.max_episodes)
+        return True
 
 
 def cell_result(design: tuple, cell: tuple[int, int], records: Sequence[dict], feasible: bool,
@@ -505,8 +547,9 @@ def _cell_from_json(e: dict) -> CellResult:
 
 
 class CellJournal:
-    """Append-only JSON lines: a header (what the cells depend on), then one line per decided cell;
-    each append is flushed and fsync'd; a torn last line (a kill mid-write) is dropped on open."""
+    """Append-only JSON lines: a header (what the cells depend on), then one line per append (the cells
+    decided together); each append is flushed and fsync'd; a torn last line (a kill mid-write) is
+    dropped on open."""
 
     def __init__(self, path: Path, header: dict, resume: bool):
         self.path = path
@@ -519,7 +562,8 @@ class CellJournal:
             if entries[0]["settings"] != json.loads(json.dumps(header)):
                 raise InputError(f"--resume: {path.parent} was evaluated with other settings, policy or designs "
                                  f"({path.name}); use the same ones or pick a new folder")
-            self.cells = [_cell_from_json(e) for e in entries[1:] if e.get("kind") == "cell"]
+            self.cells = [_cell_from_json(c) for e in entries[1:]  # "cell": one per line, as journals once were
+                          for c in (e["cells"] if e.get("kind") == "cells" else [e] if e.get("kind") == "cell" else [])]
         else:
             good = 0
         self._fh = open(path, "r+b" if path.exists() else "wb")
@@ -534,9 +578,10 @@ class CellJournal:
         os.fsync(self._fh.fileno())
 
     def append(self, cells: Iterable[CellResult]) -> None:
+        """Cells decided together (e.g. a design's refined cells) go in as one line: all or none survive."""
         cells = list(cells)
         if cells:
-            self._write([{"kind": "cell", **_cell_to_json(c)} for c in cells])
+            self._write([{"kind": "cells", "cells": [_cell_to_json(c) for c in cells]}])
             self.cells += cells
 
     def close(self) -> None:

@@ -102,11 +102,12 @@ def test_a_torn_journal_resumes_to_the_same_result(reference, policy, pairs, tmp
     out = tmp_path / "t"
     out.mkdir()
     lines = (reference / JOURNAL).read_bytes().splitlines(keepends=True)
-    (out / JOURNAL).write_bytes(b"".join(lines[:3]) + lines[3][:17])  # header, 2 cells, half a line
+    (out / JOURNAL).write_bytes(b"".join(lines[:3]) + lines[3][:17])  # header, 2 appends, half a line
+    kept = sum(len(json.loads(ln)["cells"]) for ln in lines[1:3])
     with pytest.raises(Exception, match="--resume"):
         evaluate(pairs, policy, out, EvalSettings(num_envs=16, **SMALL), progress_stream=None)
     res = evaluate(pairs, policy, out, EvalSettings(num_envs=16, **SMALL), resume=True, progress_stream=None)
-    assert res.from_journal == 2
+    assert res.from_journal == kept
     assert (out / "eval_cells.csv").read_text() == (reference / "eval_cells.csv").read_text()
     other = EvalSettings(num_envs=16, **{**SMALL, "seed": 1})
     with pytest.raises(Exception, match="other settings"):

@@ -115,39 +115,91 @@ def test_bad_settings_name_the_field(kw, field):
         EvalSettings(**kw)
 
 
-def test_cot_precision_rule():
-    from curate.evaluate import cot_precise_at
+def drive(settings, score_of, cot_of, designs=DESIGNS[:1], done=None, batch=16, shuffle_seed=None):
+    """The scheduler on a custom scorer; returns it and the groups of cells each record() call closed."""
+    sched = CellScheduler(designs, settings, settings.test(), done)
+    rng = np.random.default_rng(shuffle_seed)
+    groups = []
+    while not sched.finished:
+        work = [w for w in (sched.next_work() for _ in range(batch)) if w is not None]
+        assert work, "the scheduler stalled with open cells"
+        if shuffle_seed is not None:
+            rng.shuffle(work)
+        for d, cell, k in work:
+            v = values(score_of(d, cell, k))
+            v["cot"] = cot_of(d, cell, k)
+            got = sched.record(d, cell, k, v)
+            if got:
+                groups.append(got)
+    return sched, groups
 
-    rng = np.random.default_rng(0)
-    cots = 1.0 + 0.15 * rng.standard_normal(100)
-    n = cot_precise_at(cots, 8, 0.02, 100)
-    assert n is not None and 8 <= n <= 100
-    x = cots[:n]
-    assert x.std(ddof=1) / np.sqrt(n) <= 0.02 * x.mean()
-    assert cot_precise_at(cots[: n - 1], 8, 0.02, 100) is None or cot_precise_at(cots[: n - 1], 8, 0.02, 100) < n
-    assert cot_precise_at(cots, n + 3, 0.02, 100) >= n + 3  # never before the test's own stop
-    assert cot_precise_at([np.nan] * 100, 8, 0.02, 100) == 100  # every episode fell: stop at the most
-    assert cot_precise_at([1.0, 1.0], 1, 0.02, 100) == 2  # needs two COTs for a spread
+
+def noisy_cot(d, cell, k):
+    """COTs with a spread of about 30 % around 1 + 0.1·|i|, from the episode's key alone."""
+    u = np.random.default_rng(abs(hash((7919, d, cell, k))) % 2 ** 32).standard_normal()
+    return (1.0 + 0.1 * abs(cell[0])) * (1.0 + 0.3 * u)
 
 
-def test_feasible_moving_cells_run_on_for_a_precise_cot():
-    def noisy(s):
-        v = values(s)
-        v["cot"] = 1.0 + 2.5 * (s - 1.8)  # a spread of about 30 %
-        return v
+def m_cot_rel_error(cells: dict) -> float:
+    """Standard error of the mean COT over kept moving cells relative to it (episodes from noisy_cot)."""
+    kept = [(c, r) for c, r in cells.items() if r.feasible and c[0] != 0
+            and all(cells.get(x) is not None and cells[x].feasible
+                    for x in ((-c[0], c[1]), (c[0], -c[1]), (-c[0], -c[1])))]
+    var = []
+    means = []
+    for c, r in kept:
+        x = np.array([noisy_cot(0, c, k) for k in range(r.episodes)])
+        means.append(x.mean())
+        var.append(x.var(ddof=1) / x.size)
+    return float(np.sqrt(np.sum(var)) / len(kept) / np.mean(means))
 
-    for rel, more in ((0.0, False), (0.01, True)):
+
+def test_kept_moving_cells_refine_until_m_cot_is_precise():
+    for rel in (0.0, 0.01):
         settings = EvalSettings(cot_rel_error=rel)
-        sched = CellScheduler(DESIGNS[:1], settings, settings.test())
-        while not sched.finished:
-            for d, cell, k in [w for w in (sched.next_work() for _ in range(16)) if w is not None]:
-                sched.record(d, cell, k, noisy(score(d, cell, k)))
-        moving = [r.episodes for (i, j), r in sched.decided[0].items() if r.feasible and i != 0]
-        standing = [r.episodes for (i, j), r in sched.decided[0].items() if r.feasible and i == 0]
-        if more:
-            assert min(moving) > max(standing)
+        sched, _ = drive(settings, score, noisy_cot)
+        cells = sched.decided[0]
+        moving = [r.episodes for (i, j), r in cells.items() if r.feasible and i != 0]
+        standing = [r.episodes for (i, j), r in cells.items() if r.feasible and i == 0]
+        if rel:
+            assert sum(moving) > sum(standing) * 2
+            assert m_cot_rel_error(cells) <= rel * 1.0001
         else:
-            assert max(moving) <= 20
+            assert max(moving) <= 20 and m_cot_rel_error(cells) > 0.01
+
+
+def test_cells_that_do_not_count_in_m_cot_do_not_refine():
+    """Cells (1, 0) and (2, 0) are feasible but their reflections are not: m_COT does not count them,
+    so they take no episodes for their COT (a per-cell precision rule would run them to 100)."""
+    def lopsided(d, cell, k):
+        u = np.random.default_rng(abs(hash((d, cell, k))) % 2 ** 32).random()
+        return 1.6 + 0.4 * u if cell in {(0, 0), (1, 0), (2, 0), (0, 1), (0, -1), (2, 1), (2, -1),
+                                         (-2, 1), (-2, -1)} else 0.6 * u
+    settings = EvalSettings(cot_rel_error=0.005)
+    sched, _ = drive(settings, lopsided, noisy_cot)
+    cells = sched.decided[0]
+    assert cells[(1, 0)].feasible and not cells[(-1, 0)].feasible
+    assert cells[(1, 0)].episodes <= 20 and cells[(2, 0)].episodes <= 20  # not kept: no COT refinement
+    assert (-2, 1) not in cells  # not reachable by the fill
+
+
+def test_a_design_refines_and_closes_its_cells_together_and_resumes_the_same():
+    settings = EvalSettings(cot_rel_error=0.01)
+    whole, groups = drive(settings, score, noisy_cot, designs=DESIGNS)
+    moving = [g for g in groups if any(r.feasible and r.vx_cell != 0 for r in g)]
+    assert len(moving) == len(DESIGNS)  # one closing group per design holds all its feasible moving cells
+    for g in moving:
+        assert len({r.design for r in g}) == 1
+    for cut in (1, len(groups) // 2, len(groups) - 1):  # a journal holds whole groups (one line each)
+        part = {}
+        for g in groups[:cut]:
+            for r in g:
+                part.setdefault(tuple(r.design), {})[r.cell] = r
+        resumed, _ = drive(settings, score, noisy_cot, designs=DESIGNS, done=part, batch=7, shuffle_seed=cut)
+        assert resumed.decided == whole.decided
+    for batch in (5, 100000):  # 100000: every spare episode is handed out and finished before the cells ask
+        other, _ = drive(settings, score, noisy_cot, designs=DESIGNS, batch=batch, shuffle_seed=11)
+        assert other.decided == whole.decided
 
 
 def test_no_cell_takes_more_than_max_episodes():

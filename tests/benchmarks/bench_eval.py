@@ -68,14 +68,17 @@ def cpu_seconds() -> float:
     return a.ru_utime + a.ru_stime + b.ru_utime + b.ru_stime
 
 
-def finished(pairs, out: Path, settings):
+def finished(pairs, out: Path, settings, policy):
     """A finished evaluation folder's cells and timing (read, not resumed), or None: the same
-    designs and settings, and its bench_timing.json."""
+    designs, settings and policy, and its bench_timing.json."""
     cells_csv, record, summ = out / "eval_cells.csv", out / "bench_timing.json", out / "summary.json"
     if not (cells_csv.exists() and record.exists() and summ.exists()):
         return None
-    got = json.loads(summ.read_text())["settings"]
+    summary = json.loads(summ.read_text())
+    got = summary["settings"]
     if {k: got.get(k) for k in settings.result_key()} != json.loads(json.dumps(settings.result_key())):
+        return None
+    if summary.get("policy", {}).get("sha256") != policy.sha256:  # another policy's evaluation
         return None
     cells = read_cells(cells_csv)
     if {tuple(c.design) for c in cells} != {tuple(p[0]) for p in pairs}:
@@ -86,7 +89,7 @@ def finished(pairs, out: Path, settings):
 def timed_evaluate(pairs, policy, out: Path, settings, raw_rate: float, record_episodes: bool = False) -> tuple:
     """evaluate() with its timing, or the timing recorded when this folder's evaluation was computed
     (a finished folder of the same settings is read as it is)."""
-    done = finished(pairs, out, settings)
+    done = finished(pairs, out, settings, policy)
     if done is not None:
         return done
     record = out / "bench_timing.json"
