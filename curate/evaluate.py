@@ -246,7 +246,7 @@ class CellScheduler:
         self.decided: list[dict] = [dict() for _ in self.designs]  # (i, j) -> CellResult
         self.open: dict[tuple, _Cell] = {}  # (design index, i, j) -> state
         self._order: deque = deque()  # open cells, oldest first
-        self._open_per_design = np.zeros(len(self.designs), dtype=np.int64)
+        self._open_keys: list[set] = [set() for _ in self.designs]  # each design's open cells
         self.episodes_run = 0
         done = done or {}
         for d, design in enumerate(self.designs):
@@ -270,7 +270,7 @@ class CellScheduler:
         if not self._in_grid(*cell) or cell in self.decided[d] or key in self.open:
             return
         self.open[key] = _Cell(wanted=self.test.min_episodes)
-        self._open_per_design[d] += 1
+        self._open_keys[d].add(key)
         self._order.append(key)
 
     @property
@@ -279,7 +279,7 @@ class CellScheduler:
 
     @property
     def designs_done(self) -> int:
-        return int(np.count_nonzero(self._open_per_design == 0))
+        return sum(not keys for keys in self._open_keys)
 
     def next_work(self):
         for spare in (False, True):
@@ -324,7 +324,7 @@ class CellScheduler:
         if self.keep_episodes:
             self.episode_log.append((d, cell, [c.records[e] for e in range(c.contiguous())]))
         self._order.remove(key)
-        self._open_per_design[d] -= 1
+        self._open_keys[d].discard(key)
         self.decided[d][cell] = result
         return result
 
@@ -333,7 +333,7 @@ class CellScheduler:
         episodes they asked for: if its m_COT (the mean COT of its kept moving cells) has a standard error
         above cot_rel_error of itself, ask the cells that contribute most for `chunk` more episodes;
         otherwise close them all. Decided from episode values alone, so resumes and batch layouts agree."""
-        mine = [(key, c) for key, c in self.open.items() if key[0] == d]
+        mine = [(key, self.open[key]) for key in sorted(self._open_keys[d])]
         if any(c.decision is None or c.contiguous() < c.wanted for _, c in mine):
             return []
         feasible = {cell for cell, r in self.decided[d].items() if r.feasible} | {(k[1], k[2]) for k, _ in mine}
