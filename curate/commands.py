@@ -46,7 +46,7 @@ def _register_eval(sub) -> None:
                    help="also stop a cell once the full mode's mean is predicted Z standard errors from r_th (2.5; 0 = off)")
     p.add_argument("--cot-error", type=float, default=None, metavar="R",
                    help="once a design's flood fill is done, its kept moving cells run on until the standard error of "
-                   "m_COT is R of it (0.02; 0 = off)")
+                   "m_COT is R of it (0.01; 0 = off)")
     _cell_arguments(p)
     p.add_argument("--envs", type=int, default=128, metavar="N", help="batched environments (shared by the workers; default 128)")
     p.add_argument("--workers", type=int, default=1, metavar="N", help="worker processes, designs spread over them (default 1)")

@@ -83,7 +83,7 @@ class EvalSettings:
     steady_from_s: float = 1.0
     num_envs: int = 128
     chunk: int = 4  # episodes a still-undecided cell asks for at a time after its first min_episodes
-    cot_rel_error: float = 0.02  # early stopping: kept moving cells run on until m_COT's standard error is this share of it
+    cot_rel_error: float = 0.01  # early stopping: kept moving cells run on until m_COT's standard error is this share of it
 
     def __post_init__(self):
         object.__setattr__(self, "vx_cells", _cell_range("--vx-cells", self.vx_cells))

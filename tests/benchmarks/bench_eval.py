@@ -1,6 +1,6 @@
 """`legs eval` speed and early-stopping agreement, in one run.
 
-Run: python tests/benchmarks/bench_eval.py [--early 40] [--full 20] [--heldout 20:25] [--envs 128] [--out /tmp/bench_eval]
+Run: python tests/benchmarks/bench_eval.py [--early 40] [--full 10] [--heldout 20:30] [--envs 128] [--out /tmp/bench_eval]
 
 1. Raw env stepping rate: the same batched LocomotionEnv (same designs, batch size and episode
    length) stepped with fixed actions, no policy, no scheduler.
@@ -12,7 +12,8 @@ Run: python tests/benchmarks/bench_eval.py [--early 40] [--full 20] [--heldout 2
    stopping rule was tuned on) and on the designs `--heldout A:B` of the same list (not used for
    tuning): agreement of the cell decisions (over every cell either mode evaluated; a cell only one
    mode reached counts as infeasible in the other) and each design's metrics m_vx, m_wz, m_COT
-   (curate.metrics) within 5 %, for each set.
+   (curate.metrics) within 5 %, for each set and over both (20 designs by default); and how
+   precisely the full mode knows its own m_COT (the standard error from its recorded episodes).
 4. Replay: the full mode's recorded episodes (eval_episodes.jsonl) run through the early-stopping
    scheduler without physics; it must give exactly the early run's cells (an episode is the same
    in both modes: seeded from seed, design, cell and index), which is what makes tuning a stopping
@@ -139,6 +140,7 @@ def agreement(early_cells, full_cells) -> dict:
     tf, _ = compute_metrics(full_cells)
     worst = {}
     within = 0
+    outside = []
     for k, d in enumerate(tf.designs):
         ke = te.index_of(d)
         ok = True
@@ -153,16 +155,39 @@ def agreement(early_cells, full_cells) -> dict:
             worst[m] = max(worst.get(m, 0.0), rel)
             ok &= rel <= 0.05
         within += ok
+        if not ok:
+            outside.append([float(x) for x in d])
     return {"cells_compared": total, "cells_same": same, "agreement": same / max(total, 1),
-            "designs_compared": len(tf), "designs_metrics_within_5pct": within,
+            "designs_compared": len(tf), "designs_metrics_within_5pct": within, "outside_5pct": outside,
             "max_rel_diff": {m: (v if math.isfinite(v) else None) for m, v in worst.items()}}
+
+
+def full_mode_cot_spread(full_cells, episodes_path: Path) -> dict:
+    """Per design of a full-mode run: the standard error of its own m_COT relative to it, from its
+    recorded episodes (the kept moving cells' COT spreads): how precisely the reference itself is known."""
+    from curate.metrics import compute_metrics
+    _, kept = compute_metrics(full_cells)
+    entries = {(tuple(e["design"]), tuple(e["cell"])): e for e in read_episodes(episodes_path)}
+    var, cots = {}, {}
+    for c in kept:
+        if c.vx_cell == 0:
+            continue
+        e = entries.get((tuple(c.design), c.cell))
+        if e is None:
+            continue
+        x = np.array([v for v, f in zip(e["cot"], e["fell"]) if not f], dtype=float)
+        x = x[np.isfinite(x)]
+        if x.size >= 2:
+            var.setdefault(tuple(c.design), []).append(x.var(ddof=1) / x.size)
+            cots.setdefault(tuple(c.design), []).append(x.mean())
+    return {d: math.sqrt(sum(v)) / len(v) / float(np.mean(cots[d])) for d, v in var.items()}
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--early", type=int, default=40, help="designs evaluated with early stopping (space:N)")
-    ap.add_argument("--full", type=int, default=20, help="of those, the first N also in full mode (the tuning set)")
-    ap.add_argument("--heldout", default="20:25", metavar="A:B",
+    ap.add_argument("--full", type=int, default=10, help="of those, the first N also in full mode (the tuning set)")
+    ap.add_argument("--heldout", default="20:30", metavar="A:B",
                     help="of those, designs A..B-1 also in full mode (not used for tuning); '' for none")
     ap.add_argument("--envs", type=int, default=128)
     ap.add_argument("--seed", type=int, default=0)
@@ -211,6 +236,11 @@ def main():
         if (folder / "eval_episodes.jsonl").exists():
             replayed, missing = replay([p[0] for p in ps], early, folder / "eval_episodes.jsonl")
             entry["replay"] = {"same_as_early_run": same_cells(replayed, mine), "unrecorded_episodes": missing}
+            spread = full_mode_cot_spread(cells_f, folder / "eval_episodes.jsonl")
+            entry["full_mode_m_cot_rel_se"] = {"median": float(np.median(list(spread.values()))) if spread else None,
+                                               "max": max(spread.values(), default=None),
+                                               "of_the_designs_outside_5pct": [
+                                                   spread.get(tuple(d)) for d in entry["agreement"]["outside_5pct"]]}
         compared[name] = entry
         print(f"full mode ({name}): {len(ps)} designs, agreement {entry['agreement']['agreement']:.4f}",
               file=sys.stderr, flush=True)
@@ -233,6 +263,13 @@ def main():
                   "wall_s": early_s, "cpu_s": early_cpu_s, "timing": t_early},
         "full": compared,
         "agreement": compared["tuning"]["agreement"],
+        "agreement_all_sets": {
+            "designs": sum(v["agreement"]["designs_compared"] for v in compared.values()),
+            "cells_same": sum(v["agreement"]["cells_same"] for v in compared.values()),
+            "cells_compared": sum(v["agreement"]["cells_compared"] for v in compared.values()),
+            "agreement": sum(v["agreement"]["cells_same"] for v in compared.values())
+            / max(sum(v["agreement"]["cells_compared"] for v in compared.values()), 1),
+            "designs_metrics_within_5pct": sum(v["agreement"]["designs_metrics_within_5pct"] for v in compared.values())},
         "whole_space_s": early_s / args.early * SPACE_SIZE,
         "whole_space_how": f"extrapolated from {args.early} designs (space:{args.early}) x {SPACE_SIZE}/{args.early} "
                            "(wall seconds on this loaded machine)",
