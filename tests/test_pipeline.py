@@ -69,9 +69,9 @@ def test_killed_evaluation_resumes_to_the_same_cells(run, tmp_path):
     work = tmp_path / "run"
     shutil.copytree(out / "run", work)
     done = (work / "eval" / "eval_journal.done.jsonl").read_bytes().splitlines(keepends=True)
-    assert len(done) > 3
-    # a kill in the middle of the evaluation: half the cells journalled, the last line torn
-    torn = b"".join(done[: len(done) // 2]) + done[len(done) // 2][:10]
+    assert len(done) >= 3  # the header and at least two appends (cells decided together share a line)
+    # a kill in the middle of the evaluation: the first append journalled, the next line torn
+    torn = b"".join(done[:2]) + done[2][:10]
     (work / "eval" / "eval_journal.jsonl").write_bytes(torn)
     (work / "eval" / "eval_cells.csv").unlink()
     (work / ".pipeline" / "eval.json").unlink()
