@@ -343,13 +343,9 @@ class CellScheduler:
         # cells journalled before a resume hold no episodes: their COT is final (variance 0)
         final = [r.cot for cell, r in self.decided[d].items() if cell[0] != 0 and math.isfinite(r.cot)
                  and kept(*cell)]
-        while counted:
-            if all(c.contiguous() >= c.wanted for _, c in counted):  # spare episodes may already be there
-                grown = self._refine(counted, final)
-                if grown:
-                    continue
+        while counted and all(c.contiguous() >= c.wanted for _, c in counted):  # spares may already be there
+            if not self._refine(counted, final):
                 return done + [self._close(key) for key, _ in counted]
-            return done
         return done
 
     def _refine(self, counted: list, final: list) -> bool:

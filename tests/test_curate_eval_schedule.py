@@ -26,19 +26,30 @@ def values(s):
             "power": 1.0, "torque": 0.1}
 
 
-def run(settings, done=None, shuffle_seed=None, batch=16):
-    """Drive the scheduler like the env does: hand out a batch of work, finish it in some order."""
-    sched = CellScheduler(DESIGNS, settings, settings.test(), done)
+def drive(settings, score_of, cot_of, designs=DESIGNS[:1], done=None, batch=16, shuffle_seed=None):
+    """The scheduler on a custom scorer; returns it and the groups of cells each record() call closed."""
+    sched = CellScheduler(designs, settings, settings.test(), done)
     rng = np.random.default_rng(shuffle_seed)
-    decided = []
+    groups = []
     while not sched.finished:
         work = [w for w in (sched.next_work() for _ in range(batch)) if w is not None]
         assert work, "the scheduler stalled with open cells"
         if shuffle_seed is not None:
             rng.shuffle(work)
         for d, cell, k in work:
-            decided += sched.record(d, cell, k, values(score(d, cell, k)))
-    return sched, decided
+            v = values(score_of(d, cell, k))
+            v["cot"] = cot_of(d, cell, k)
+            got = sched.record(d, cell, k, v)
+            if got:
+                groups.append(got)
+    return sched, groups
+
+
+def run(settings, done=None, shuffle_seed=None, batch=16):
+    """Drive the scheduler like the env does over both designs (COT 1 everywhere); the cells in order."""
+    sched, groups = drive(settings, score, lambda d, cell, k: 1.0, designs=DESIGNS, done=done, batch=batch,
+                          shuffle_seed=shuffle_seed)
+    return sched, [r for g in groups for r in g]
 
 
 def expected(d, settings):
@@ -113,25 +124,6 @@ def test_episode_seeds_depend_on_their_key_only():
 def test_bad_settings_name_the_field(kw, field):
     with pytest.raises(InputError, match=field):
         EvalSettings(**kw)
-
-
-def drive(settings, score_of, cot_of, designs=DESIGNS[:1], done=None, batch=16, shuffle_seed=None):
-    """The scheduler on a custom scorer; returns it and the groups of cells each record() call closed."""
-    sched = CellScheduler(designs, settings, settings.test(), done)
-    rng = np.random.default_rng(shuffle_seed)
-    groups = []
-    while not sched.finished:
-        work = [w for w in (sched.next_work() for _ in range(batch)) if w is not None]
-        assert work, "the scheduler stalled with open cells"
-        if shuffle_seed is not None:
-            rng.shuffle(work)
-        for d, cell, k in work:
-            v = values(score_of(d, cell, k))
-            v["cot"] = cot_of(d, cell, k)
-            got = sched.record(d, cell, k, v)
-            if got:
-                groups.append(got)
-    return sched, groups
 
 
 def noisy_cot(d, cell, k):
