@@ -20,6 +20,7 @@ TASKS = ("locomotion", "toy")
 DEVICES = ("auto", "cpu", "cuda")
 SYMMETRY_MODES = ("none", "left-right", "full")  # learn.symmetry.MODES
 SYMMETRY_METHODS = ("loss", "augment")
+SYMMETRY_MIRRORS = ("all", "one")  # learn.symmetry.mirror_losses
 
 
 @dataclass(frozen=True)
@@ -59,6 +60,7 @@ class TrainConfig:
     symmetry: str = "none"  # the robot's mirror symmetries used in the update: none, left-right or full
     symmetry_method: str = "loss"  # loss (a mirror loss, Yu et al. 2018) or augment (mirrored transitions)
     symmetry_coef: float = 1.0  # weight of the mirror loss
+    symmetry_mirrors: str = "all"  # the mirror loss over each sample's every mirror image (all) or one drawn (one)
     # curriculum (Algorithm 2)
     num_delegates: int = 10
     cell_vx: float = 0.2  # m/s
@@ -85,6 +87,9 @@ class TrainConfig:
         if self.symmetry_method not in SYMMETRY_METHODS:
             raise InputError(f"symmetry_method: expected one of {', '.join(SYMMETRY_METHODS)}, "
                              f"got {self.symmetry_method!r}")
+        if self.symmetry_mirrors not in SYMMETRY_MIRRORS:
+            raise InputError(f"symmetry_mirrors: expected one of {', '.join(SYMMETRY_MIRRORS)}, "
+                             f"got {self.symmetry_mirrors!r}")
         if not self.walk_check_speeds or not all(math.isfinite(v) and v > 0 for v in self.walk_check_speeds):
             raise InputError(f"walk_check_speeds: expected speeds > 0 m/s like 0.2,0.4, got {self.walk_check_speeds}")
         if self.task not in TASKS:

@@ -56,7 +56,8 @@ class PPO:
     def __init__(self, policy: ActorCritic, settings: PPOSettings, augment=None, mirror=None):
         self.policy, self.settings = policy, settings
         self.augment = augment  # minibatch -> minibatch with extra (e.g. mirrored) samples, or None
-        self.mirror = mirror  # (learn.symmetry.Symmetry, weight): a symmetry loss on the actor and critic, or None
+        # (learn.symmetry.Symmetry, weight, "all" | "one"): a symmetry loss on the actor and critic, or None
+        self.mirror = mirror
         self.learning_rate = settings.learning_rate
         self.optimizer = torch.optim.Adam(policy.parameters(), lr=self.learning_rate)
 
@@ -108,8 +109,9 @@ class PPO:
                 loss = s.policy_coef * policy_loss + s.value_coef * value_loss - s.entropy_coef * entropy_mean
                 if self.mirror is not None:
                     from .symmetry import mirror_losses
-                    symmetry, weight = self.mirror
-                    actor_loss, critic_loss = mirror_losses(self.policy, mb["obs"], mean, mb["returns"], symmetry)
+                    symmetry, weight, mirrors = self.mirror
+                    actor_loss, critic_loss = mirror_losses(self.policy, mb["obs"], mean, mb["returns"], symmetry,
+                                                            mirrors)
                     loss = loss + weight * actor_loss + s.value_coef * critic_loss
                     totals["mirror_loss"] = totals.get("mirror_loss", 0.0) + actor_loss.item()
 

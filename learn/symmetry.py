@@ -136,14 +136,35 @@ def augment_minibatch(mb: dict, symmetry: Symmetry) -> dict:
     return out
 
 
-def mirror_losses(policy, obs: torch.Tensor, mean: torch.Tensor, returns: torch.Tensor, symmetry: Symmetry):
+def _mirror_each(maps: tuple, x: torch.Tensor, pick: torch.Tensor) -> torch.Tensor:
+    """Row i of x under maps[pick[i]]."""
+    index = torch.as_tensor(np.stack([m.index for m in maps]), device=x.device)[pick]
+    sign = torch.as_tensor(np.stack([m.sign for m in maps]), dtype=x.dtype, device=x.device)[pick]
+    return x.gather(-1, index) * sign
+
+
+def mirror_losses(policy, obs: torch.Tensor, mean: torch.Tensor, returns: torch.Tensor, symmetry: Symmetry,
+                  mirrors: str = "all"):
     """(actor loss, critic loss): mean ‖μ(M_g s) − M_g μ(s)‖² over the elements g, and the critic's
-    squared error on the returns at the mirrored observations."""
-    if not symmetry.observation_maps:
+    squared error on the returns at the mirrored observations.
+
+    `mirrors="one"` mirrors each sample by one element drawn at random (torch's generator) instead of
+    by all of them: the same losses in expectation, at one network pass per sample instead of one
+    per element (a third of the cost for `full`).
+    """
+    maps = symmetry.observation_maps
+    if not maps:
         zero = mean.sum() * 0.0
         return zero, zero
-    mirrored_obs = torch.cat([m(obs) for m in symmetry.observation_maps])
-    target = torch.cat([m(mean) for m in symmetry.action_maps])
+    if mirrors == "one":
+        pick = torch.randint(len(maps), (len(obs),), device=obs.device)
+        mirrored_obs = _mirror_each(maps, obs, pick)
+        target = _mirror_each(symmetry.action_maps, mean, pick)
+        target_returns = returns
+    else:
+        mirrored_obs = torch.cat([m(obs) for m in maps])
+        target = torch.cat([m(mean) for m in symmetry.action_maps])
+        target_returns = returns.repeat(len(maps))
     actor = (policy.actor(mirrored_obs) - target).square().sum(-1).mean()
-    critic = (policy.value(mirrored_obs) - returns.repeat(len(symmetry.observation_maps))).square().mean()
+    critic = (policy.value(mirrored_obs) - target_returns).square().mean()
     return actor, critic

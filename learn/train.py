@@ -45,7 +45,7 @@ RESUMES_NAME = "resumes.jsonl"
 RESUME_MUTABLE = ("max_updates", "checkpoint_every", "log_every", "walk_check_every", "walk_check_designs",
                   "walk_check_speeds", "device", "torch_threads")
 RESUME_TUNABLE = ("num_epochs", "num_minibatches", "entropy_coef", "desired_kl", "lr_min", "lr_max", "lr_factor",
-                  "clip_coef", "max_grad_norm", "symmetry_coef")
+                  "clip_coef", "max_grad_norm", "symmetry_coef", "symmetry_mirrors")
 
 
 # -- set-up helpers ----------------------------------------------------------------------------------
@@ -163,7 +163,7 @@ class Trainer:
             if config.symmetry_method == "augment":
                 augment = lambda mb: augment_minibatch(mb, symmetry)  # noqa: E731
             else:
-                mirror = (symmetry, config.symmetry_coef)
+                mirror = (symmetry, config.symmetry_coef, config.symmetry_mirrors)
         self.ppo = PPO(self.policy, PPOSettings.from_config(config), augment=augment, mirror=mirror)
         self.storage = RolloutStorage(config.num_steps, config.num_envs, self.obs_dim, self.act_dim, self.device)
         self.curriculum = GridCurriculum(

@@ -76,13 +76,14 @@ def test_resume_may_retune_ppo_and_journals_it(tmp_path):
     import json
     t = Trainer(CFG, tmp_path, console=None, tensorboard=False)
     t.run(updates=2)
-    fewer = dataclasses.replace(CFG, num_epochs=2, entropy_coef=0.0)
+    fewer = dataclasses.replace(CFG, num_epochs=2, entropy_coef=0.0, symmetry_mirrors="one")
     r = Trainer(fewer, tmp_path, resume=True, console=None, tensorboard=False)
     assert r.ppo.settings.num_epochs == 2 and r.config.entropy_coef == 0.0
     assert json.loads((tmp_path / "config.json").read_text())["num_epochs"] == 2
     entries = [json.loads(ln) for ln in (tmp_path / "resumes.jsonl").read_text().splitlines()]
     assert entries == [{"update": 2, "changed": {"num_epochs": [CFG.num_epochs, 2],
-                                                 "entropy_coef": [CFG.entropy_coef, 0.0]}}]
+                                                 "entropy_coef": [CFG.entropy_coef, 0.0],
+                                                 "symmetry_mirrors": ["all", "one"]}}]
     r.run(updates=2)
     # the retuned settings are the run's own from now on: a plain resume keeps them and journals nothing new
     again = Trainer(None, tmp_path, resume=True, console=None, tensorboard=False)

@@ -47,6 +47,8 @@ def test_overrides_convert_types():
     ("learning_rate=1", "learning_rate: must lie in"),
     ("num_envs", "expected key=value"),
     ("env.nonsense=1", "unknown environment key env.nonsense"),
+    ("symmetry=mirror", "symmetry: expected one of none, left-right, full"),
+    ("symmetry_mirrors=some", "symmetry_mirrors: expected one of all, one"),
 ])
 def test_bad_overrides(item, message):
     with pytest.raises(InputError, match=message):

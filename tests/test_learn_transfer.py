@@ -200,3 +200,34 @@ def test_mirror_loss_vanishes_only_for_a_symmetric_policy():
     net.actor = Symmetrised(net.actor)
     actor, _ = mirror_losses(net, obs, net.actor(obs), net.value(obs).detach(), sym)
     assert actor.item() < 1e-10
+
+
+def test_one_mirror_per_sample_is_the_all_mirrors_loss_in_expectation():
+    """symmetry_mirrors=one: each sample under one drawn element, one network pass per sample; its loss is
+    exactly the per-element losses picked by the draw, so its mean over draws is the all-mirrors loss."""
+    from learn.symmetry import mirror_losses
+
+    sym = _maps()
+    torch.manual_seed(0)
+    net = ActorCritic(37, 8)
+    for p in net.parameters():
+        p.data.normal_(0, 0.3)
+    obs, returns = torch.randn(64, 37), torch.randn(64)
+    mean = net.actor(obs).detach()
+    rows = []
+    net.actor.register_forward_hook(lambda mod, inp, out: rows.append(len(inp[0])))
+    with torch.no_grad():
+        per_element = torch.stack([(net.actor(mo(obs)) - ma(mean)).square().sum(-1)
+                                   for mo, ma in zip(sym.observation_maps, sym.action_maps)])  # (3, n)
+        critic_each = torch.stack([(net.value(mo(obs)) - returns).square() for mo in sym.observation_maps])
+        all_actor, all_critic = mirror_losses(net, obs, mean, returns, sym, "all")
+        torch.testing.assert_close(all_actor, per_element.mean())
+        rows.clear()
+        torch.manual_seed(7)
+        one_actor, one_critic = mirror_losses(net, obs, mean, returns, sym, "one")
+        assert rows == [64]  # one pass over the minibatch, not three
+        torch.manual_seed(7)
+        pick = torch.randint(3, (64,))
+    torch.testing.assert_close(one_actor, per_element[pick, torch.arange(64)].mean())
+    torch.testing.assert_close(one_critic, critic_each[pick, torch.arange(64)].mean())
+    assert set(pick.tolist()) == {0, 1, 2} and not torch.isclose(one_actor, all_actor)
