@@ -14,6 +14,7 @@ import time
 import pytest
 
 from laminate.design import read_csv
+from conftest import sigint_as_at_a_terminal
 from laminate.span import JOURNAL
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -27,12 +28,6 @@ with hold_run_folder(sys.argv[1], "the test's holder"):
     print("held", flush=True)
     time.sleep(120)
 """
-
-
-def _as_at_a_terminal():
-    """Child set-up: Ctrl-C delivered as at a terminal, even when the test run itself was started in
-    the background of a non-interactive shell (which starts its children with SIGINT ignored)."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _legs(*args, timeout=300):
@@ -122,7 +117,7 @@ def test_ctrl_c_leaves_designs_matching_the_journal_and_a_resume_hint(tmp_path):
     cmd = [sys.executable, "-m", "laminate.cli", "span", "--out", str(out), "--workers", "2",
            "--max-optimisations", "12", *REGION]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
-                            start_new_session=True, preexec_fn=_as_at_a_terminal)
+                            start_new_session=True, preexec_fn=sigint_as_at_a_terminal)
     _wait_for(lambda: _journal_lines(out / JOURNAL) >= 3)
     os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C does: the whole foreground group
     _, err = proc.communicate(timeout=120)
@@ -155,7 +150,7 @@ def test_a_stopped_training_saves_a_final_checkpoint_and_resumes(tmp_path, sig):
     run = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "laminate.cli", "train", "--preset", "quick", "--out", str(run),
                              *TOY], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
-                            start_new_session=True, preexec_fn=_as_at_a_terminal)
+                            start_new_session=True, preexec_fn=sigint_as_at_a_terminal)
     metrics = run / "metrics.jsonl"
     _wait_for(lambda: _journal_lines(metrics) >= 3)
     proc.send_signal(sig)  # as a job scheduler or `kill` does (SIGTERM), or Ctrl-C

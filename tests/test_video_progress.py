@@ -9,15 +9,10 @@ import time
 
 import numpy as np
 import pytest
+from conftest import sigint_as_at_a_terminal
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LEG = ["0.04", "0.04", "0.5", "0.1", "1.0"]
-
-
-def _as_at_a_terminal():
-    """Child set-up: Ctrl-C delivered as at a terminal, even when the test run itself was started in
-    the background of a non-interactive shell (which starts its children with SIGINT ignored)."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _backend():
@@ -32,7 +27,7 @@ needs_gl = pytest.mark.skipif(_backend() is None, reason="no offscreen OpenGL ba
 def _popen(*args):
     return subprocess.Popen([sys.executable, "-m", "laminate.cli", *map(str, args)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, cwd=ROOT, start_new_session=True,
-                            env=dict(os.environ, PYTHONUNBUFFERED="1"), preexec_fn=_as_at_a_terminal)
+                            env=dict(os.environ, PYTHONUNBUFFERED="1"), preexec_fn=sigint_as_at_a_terminal)
 
 
 def _model(with_grid: bool):
