@@ -77,11 +77,13 @@ class TrainConfig:
     walk_check_every: int = 0  # updates between walking checks of the policy on its designs (0 = none)
     walk_check_designs: str = ""  # designs of the walking check: "" (the training designs), space:N or a CSV
     walk_check_speeds: tuple = (0.2,)  # |v_x| of the walking check, m/s; the best check walks most at all speeds
+    walk_check_yaw_rates: tuple = ()  # |w_z| of a turning check at v_x = 0, rad/s, counted with the walks (none: ())
 
     def __post_init__(self):
         object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
         object.__setattr__(self, "env", tuple(sorted((str(k), v) for k, v in dict(self.env).items())))
         object.__setattr__(self, "walk_check_speeds", tuple(float(v) for v in self.walk_check_speeds))
+        object.__setattr__(self, "walk_check_yaw_rates", tuple(float(v) for v in self.walk_check_yaw_rates))
         if self.symmetry not in SYMMETRY_MODES:
             raise InputError(f"symmetry: expected one of {', '.join(SYMMETRY_MODES)}, got {self.symmetry!r}")
         if self.symmetry_method not in SYMMETRY_METHODS:
@@ -92,6 +94,9 @@ class TrainConfig:
                              f"got {self.symmetry_mirrors!r}")
         if not self.walk_check_speeds or not all(math.isfinite(v) and v > 0 for v in self.walk_check_speeds):
             raise InputError(f"walk_check_speeds: expected speeds > 0 m/s like 0.2,0.4, got {self.walk_check_speeds}")
+        if not all(math.isfinite(w) and w > 0 for w in self.walk_check_yaw_rates):
+            raise InputError("walk_check_yaw_rates: expected yaw rates > 0 rad/s like 0.2,0.4 (or nothing), "
+                             f"got {self.walk_check_yaw_rates}")
         if self.task not in TASKS:
             raise InputError(f"task: expected one of {', '.join(TASKS)}, got {self.task!r}")
         if self.device not in DEVICES:
@@ -144,6 +149,7 @@ class TrainConfig:
         d = dataclasses.asdict(self)
         d["hidden_sizes"] = list(self.hidden_sizes)
         d["walk_check_speeds"] = list(self.walk_check_speeds)
+        d["walk_check_yaw_rates"] = list(self.walk_check_yaw_rates)
         d["env"] = dict(self.env)
         return d
 
@@ -203,6 +209,8 @@ def _coerce(name: str, kind, value, source: str = "--set"):
         return _number_list(value, int, f"{where}: expected comma-separated layer sizes like 512,256,128")
     if name == "walk_check_speeds":
         return _number_list(value, float, f"{where}: expected comma-separated speeds in m/s like 0.2,0.4")
+    if name == "walk_check_yaw_rates":
+        return _number_list(value, float, f"{where}: expected comma-separated yaw rates in rad/s like 0.2,0.4")
     if name == "env":
         if not isinstance(value, dict):
             raise InputError(f"{where}: expected an object of EnvConfig fields, got {value!r}")

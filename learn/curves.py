@@ -83,8 +83,13 @@ def plot_curves(run_dir: str | Path, out_png: str | Path, title: str | None = No
                 ax.plot(x, [w.get("walking_by_speed", {}).get(v, np.nan) for w in walks], "o-", label=f"±{v} m/s")
         else:
             ax.plot(x, [w["walking"] for w in walks], "o-", label="±0.2 m/s")
+        yaw_rates = list(dict.fromkeys(r for w in walks for r in w.get("turning_by_yaw_rate", {})))
+        for r in yaw_rates:  # turning checks (walk_check_yaw_rates): dashed, one line per yaw rate
+            ax.plot(x, [w.get("turning_by_yaw_rate", {}).get(r, np.nan) for w in walks], "s--", ms=4,
+                    label=f"turning ±{r} rad/s")
         ax.axhline(walks[-1]["designs"], color="0.6", lw=0.8, ls="--", label="designs checked")
-        ax.set_title("designs walking both ways (legs walk, 2 s)", fontsize=10)
+        ax.set_title("designs walking (and turning) both ways (legs walk, 2 s)" if yaw_rates
+                     else "designs walking both ways (legs walk, 2 s)", fontsize=10)
         ax.set_xlabel("environment samples (millions)")
         ax.set_ylim(bottom=0)
         ax.set_xlim(0, rows[-1]["global_step"] / 1e6 * 1.02)  # the whole run, like the other panels

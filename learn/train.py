@@ -43,7 +43,7 @@ RESUMES_NAME = "resumes.jsonl"
 # only the updates still to come (nothing saved depends on them), and each such change is journalled in
 # resumes.jsonl with the update it took effect at, so a run's history stays readable.
 RESUME_MUTABLE = ("max_updates", "checkpoint_every", "log_every", "walk_check_every", "walk_check_designs",
-                  "walk_check_speeds", "device", "torch_threads")
+                  "walk_check_speeds", "walk_check_yaw_rates", "device", "torch_threads")
 RESUME_TUNABLE = ("num_epochs", "num_minibatches", "entropy_coef", "desired_kl", "lr_min", "lr_max", "lr_factor",
                   "clip_coef", "max_grad_norm", "symmetry_coef", "symmetry_mirrors")
 
@@ -311,11 +311,14 @@ class Trainer:
         return scalars
 
     def walk_check(self) -> dict:
-        """The release walking check (learn.walkcheck) of the current policy at each walk_check_speeds.
+        """The release walking check (learn.walkcheck) of the current policy at each walk_check_speeds,
+        and the turning check at each walk_check_yaw_rates.
 
         On walk_check_designs (default: the training designs). Appends the result to RUN/walks.jsonl and
-        TensorBoard (walk/designs_walking_V), and keeps the checkpoint of the best check so far as
-        RUN/best.pt: most designs walking summed over the speeds, then the smallest mean |v_x − command|.
+        TensorBoard (walk/designs_walking_V, walk/designs_turning_W), and keeps the checkpoint of the best
+        check so far as RUN/best.pt: most designs walking and turning summed over the speeds and yaw
+        rates, then the smallest mean |v_x − command|, among the earlier checks of the same speeds and
+        yaw rates (a resume that changes them starts the best afresh).
         Touches no RNG the training uses: a run with checks trains exactly like one without.
         """
         import tempfile
@@ -329,7 +332,8 @@ class Trainer:
         # building the exported network draws initial weights: keep torch's RNG where training left it
         with tempfile.TemporaryDirectory() as tmp, torch.random.fork_rng(devices=[]):
             export_checkpoint(state, tmp)
-            reach = check_reach(tmp, legs, self.config.walk_check_speeds, (), WalkCheck())  # one model per leg
+            reach = check_reach(tmp, legs, self.config.walk_check_speeds, self.config.walk_check_yaw_rates,
+                                WalkCheck())  # one model per leg
         by_speed = {s["speed_mps"]: s["results"] for s in reach["speeds"]}
         first = self.config.walk_check_speeds[0]
         record = {"update": self.update, "global_step": self.global_step,
@@ -339,9 +343,13 @@ class Trainer:
                   "mean_abs_error_mps": round(_mean_tracking_error(by_speed), 5),
                   "seconds": round(time.perf_counter() - t0, 2), "results": by_speed[first],
                   "results_by_speed": {f"{v:g}": res for v, res in by_speed.items()}}
+        if reach["yaw_rates"]:
+            record["turning_by_yaw_rate"] = {f"{y['yaw_rad_s']:g}": y["turning"] for y in reach["yaw_rates"]}
+            record["results_by_yaw_rate"] = {f"{y['yaw_rad_s']:g}": y["results"] for y in reach["yaw_rates"]}
         path = self.out_dir / WALKS_NAME
         previous = [json.loads(ln) for ln in path.read_text().splitlines() if ln.strip()] if path.exists() else []
-        best = max((walk_rank(r) for r in previous if r["update"] < self.update), default=(-1, -math.inf))
+        best = max((walk_rank(r) for r in previous if r["update"] < self.update and same_checks(r, record)),
+                   default=(-1, -math.inf))
         improved = walk_rank(record) > best
         with open(path, "a") as fh:
             fh.write(json.dumps(record) + "\n")
@@ -350,9 +358,14 @@ class Trainer:
         if self.writer is not None:
             for v, n in record["walking_by_speed"].items():
                 self.writer.add_scalar(f"walk/designs_walking_{v}", n, self.global_step)
+            for w, n in record.get("turning_by_yaw_rate", {}).items():
+                self.writer.add_scalar(f"walk/designs_turning_{w}", n, self.global_step)
         if self.console is not None:
             stream = sys.stdout if self.console == "stdout" else self.console
             counts = ", ".join(f"{n} at ±{v} m/s" for v, n in record["walking_by_speed"].items())
+            if "turning_by_yaw_rate" in record:
+                counts += "; turning " + ", ".join(f"{n} at ±{w} rad/s"
+                                                   for w, n in record["turning_by_yaw_rate"].items())
             print(f"walking check at update {self.update}: of {len(legs)} designs {counts}"
                   f", mean |v_x - command| {record['mean_abs_error_mps']:.3f} m/s"
                   f"{' (best so far, kept as ' + BEST_NAME + ')' if improved else ''} "
@@ -485,10 +498,19 @@ def _mean_tracking_error(by_speed: dict) -> float:
 
 
 def walk_rank(record: dict) -> tuple:
-    """Order of walking checks: most designs walking over all speeds, then the smallest mean error
-    (records from before several speeds count their one speed)."""
+    """Order of walking checks: most designs walking over all speeds and turning over all yaw rates,
+    then the smallest mean error (records from before several speeds count their one speed)."""
     walking = record.get("walking_by_speed") or {"": record["walking"]}
-    return (sum(walking.values()), -float(record["mean_abs_error_mps"]))
+    turning = record.get("turning_by_yaw_rate", {})
+    return (sum(walking.values()) + sum(turning.values()), -float(record["mean_abs_error_mps"]))
+
+
+def same_checks(a: dict, b: dict) -> bool:
+    """Whether two walking-check records checked the same speeds and yaw rates (and so rank fairly)."""
+    def checks(r):
+        return (sorted(r.get("walking_by_speed") or {f"{r.get('speed_mps', '')}": 0}),
+                sorted(r.get("turning_by_yaw_rate", {})), r.get("designs"))
+    return checks(a) == checks(b)
 
 
 def _duration(seconds: float) -> str:

@@ -11,7 +11,7 @@ import torch
 from laminate.cli import main
 from learn.config import TrainConfig, apply_overrides
 from learn.curves import plot_curves, read_walks
-from learn.train import Trainer, walk_rank
+from learn.train import Trainer, same_checks, walk_rank
 
 TINY = TrainConfig(task="locomotion", designs="", num_envs=4, num_steps=8, max_updates=2, hidden_sizes=(32, 32),
                    num_delegates=2, checkpoint_every=1, torch_threads=1, seed=0)
@@ -101,3 +101,47 @@ def test_legs_walk_speeds_checks_each_speed_and_yaw_rate(source_run, capsys):
                      (["--speeds", "0.2", "--yaw-tolerance", "0"], "--yaw-tolerance: must be")):
         assert main(["walk", str(run), *bad]) == 2
         assert msg in capsys.readouterr().err
+
+
+def test_turning_checks_count_in_the_best_check(tmp_path):
+    """walk_check_yaw_rates: the turning check joins the walking check during training (walks.jsonl,
+    console, curves) and counts in the best check; a resume that adds it starts the best afresh."""
+    from laminate.errors import InputError
+    assert apply_overrides(TINY, ["walk_check_yaw_rates=0.2,0.4"]).walk_check_yaw_rates == (0.2, 0.4)
+    assert apply_overrides(TINY, ["walk_check_yaw_rates="]).walk_check_yaw_rates == ()
+    with pytest.raises(InputError, match="walk_check_yaw_rates: expected yaw rates > 0 rad/s"):
+        apply_overrides(TINY, ["walk_check_yaw_rates=0.2,0"])
+    walks_only = {"walking": 3, "walking_by_speed": {"0.2": 3}, "mean_abs_error_mps": 0.05, "designs": 4}
+    turning = {**walks_only, "turning_by_yaw_rate": {"0.2": 2}}
+    assert walk_rank(turning) == (5, -0.05) and walk_rank(walks_only) == (3, -0.05)
+    assert same_checks(turning, {**turning, "turning_by_yaw_rate": {"0.2": 0}}) and not same_checks(turning, walks_only)
+    assert not same_checks(walks_only, {**walks_only, "designs": 5})
+    run = tmp_path / "run"
+    config = dataclasses.replace(TINY, max_updates=1, walk_check_every=1, walk_check_designs="space:2")
+    Trainer(config, run, console=None, tensorboard=False).run()
+    out = []
+    t = Trainer(dataclasses.replace(config, max_updates=2, walk_check_yaw_rates=(0.2,)), run, resume=True,
+                console=None, tensorboard=False)
+    t.console = _Lines(out)
+    t.run()
+    t.close()
+    first, second = read_walks(run)
+    assert "turning_by_yaw_rate" not in first and set(second["turning_by_yaw_rate"]) == {"0.2"}
+    assert len(second["results_by_yaw_rate"]["0.2"]) == 2
+    assert second["turning_by_yaw_rate"]["0.2"] == sum(r["turns"] for r in second["results_by_yaw_rate"]["0.2"])
+    assert torch.load(run / "best.pt", weights_only=False)["update"] == 2  # no earlier check of the same kind
+    assert any("turning" in line and "rad/s" in line for line in out)
+    assert plot_curves(run, tmp_path / "c.png").read_bytes()[:4] == b"\x89PNG"
+
+
+class _Lines:
+    """A console stream that keeps what is printed."""
+
+    def __init__(self, lines):
+        self.lines = lines
+
+    def write(self, text):
+        self.lines.append(text)
+
+    def flush(self):
+        pass
