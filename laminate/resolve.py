@@ -171,7 +171,7 @@ def solve_leg(design, seed: int = 0, attempts: int = DEFAULT_ATTEMPTS, space=Non
     seeds = f"seed {seed}" if n == 1 else f"seeds {seed}..{seed + n - 1}"
     if best.valid:
         how = (f"from the nearest shipped design {_design_text(starts[k].design)}" if k < len(starts)
-               else f"from the best shape so far" if k else "from a cold start")
+               else "from the best shape so far" if k else "from a cold start")
         text = f"solved in {n} solve(s) ({seeds}, {elapsed:.2f} s), the valid one warm-started {how}"
     else:
         text = (f"no valid leg found for design {_design_text(design)} in {n} solve(s) ({seeds}, {warm}, "

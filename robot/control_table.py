@@ -283,7 +283,7 @@ BAUD_RATES = {0: 9600, 1: 57600, 2: 115200, 3: 1_000_000, 4: 2_000_000, 5: 3_000
 
 def table_markdown(table: ControlTable) -> str:
     """The table as a Markdown table (robot/README.md is generated from this)."""
-    lines = [f"| item | address | size | access | memory | default | unit |", "|---|---|---|---|---|---|---|"]
+    lines = ["| item | address | size | access | memory | default | unit |", "|---|---|---|---|---|---|---|"]
     for it in table.items:
         lines.append(f"| {it.name} | {it.address} | {it.size}{' signed' if it.signed else ''} | {it.access} | "
                      f"{it.memory} | {it.default} | {it.unit} |")

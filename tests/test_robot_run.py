@@ -3,9 +3,6 @@
 import json
 import subprocess
 import sys
-import time
-
-import pytest
 
 from robot_helpers import DESIGN, VirtualRobotProcess, legs, replay, run_args, wait_for_ticks
 

@@ -11,7 +11,7 @@ from dynamixel_sdk import (COMM_SUCCESS, GroupBulkRead, GroupSyncRead, GroupSync
                            PortHandler)
 
 from robot import protocol as P
-from robot.control_table import BOARD, BOARD_ID, BOARD_MODEL_NUMBER, XC330
+from robot.control_table import BOARD, BOARD_ID, BOARD_MODEL_NUMBER
 from robot_helpers import VirtualRobotProcess, patient_sdk, run_args, wait_for_ticks  # noqa: F401 (fixture)
 
 SDK = PacketHandler(2.0)
@@ -107,7 +107,6 @@ def test_host_killed_leaves_servos_in_watchdog_error(tmp_path):
                                 text=True)
         wait_for_ticks(log, 120, proc)
         os.kill(proc.pid, signal.SIGKILL)
-        killed = time.monotonic()
         proc.wait()
         # every instruction packet to a servo restarts its watchdog: stay quiet for the watchdog time
         # (0.3 s) plus generous slack for a busy machine, then look
