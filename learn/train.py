@@ -62,6 +62,9 @@ def set_torch_threads(requested: int) -> int:
 
     One core stays free: an OpenMP team that loses a core to another process waits at every
     barrier, and on a busy 2-core machine an update with 2 threads ran 10x slower than with 1.
+    Alone on the machine, all cores pay (2 threads on 2 cores: the update 1.45x faster, the run
+    2.8x the samples/s with symmetry_mirrors=one), so a run that has the machine to itself should
+    ask for them (torch_threads=2).
     """
     n = requested or max(1, min(4, (os.cpu_count() or 1) - 1))
     torch.set_num_threads(n)
