@@ -2,6 +2,7 @@
 at several speeds and yaw rates (`legs walk --speeds`), during training and from the command line."""
 
 import dataclasses
+import io
 import json
 
 import numpy as np
@@ -119,10 +120,9 @@ def test_turning_checks_count_in_the_best_check(tmp_path):
     run = tmp_path / "run"
     config = dataclasses.replace(TINY, max_updates=1, walk_check_every=1, walk_check_designs="space:2")
     Trainer(config, run, console=None, tensorboard=False).run()
-    out = []
+    out = io.StringIO()
     t = Trainer(dataclasses.replace(config, max_updates=2, walk_check_yaw_rates=(0.2,)), run, resume=True,
-                console=None, tensorboard=False)
-    t.console = _Lines(out)
+                console=out, tensorboard=False)
     t.run()
     t.close()
     first, second = read_walks(run)
@@ -130,18 +130,6 @@ def test_turning_checks_count_in_the_best_check(tmp_path):
     assert len(second["results_by_yaw_rate"]["0.2"]) == 2
     assert second["turning_by_yaw_rate"]["0.2"] == sum(r["turns"] for r in second["results_by_yaw_rate"]["0.2"])
     assert torch.load(run / "best.pt", weights_only=False)["update"] == 2  # no earlier check of the same kind
-    assert any("turning" in line and "rad/s" in line for line in out)
+    assert any("turning" in line and "rad/s" in line for line in out.getvalue().splitlines())
     assert plot_curves(run, tmp_path / "c.png").read_bytes()[:4] == b"\x89PNG"
 
-
-class _Lines:
-    """A console stream that keeps what is printed."""
-
-    def __init__(self, lines):
-        self.lines = lines
-
-    def write(self, text):
-        self.lines.append(text)
-
-    def flush(self):
-        pass

@@ -13,8 +13,8 @@ import time
 
 import pytest
 
-from laminate.design import read_csv
 from conftest import sigint_as_at_a_terminal
+from laminate.design import read_csv
 from laminate.span import JOURNAL
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
