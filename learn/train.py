@@ -502,10 +502,11 @@ def _mean_tracking_error(by_speed: dict) -> float:
 
 def walk_rank(record: dict) -> tuple:
     """Order of walking checks: most designs walking over all speeds and turning over all yaw rates,
-    then the smallest mean error (records from before several speeds count their one speed)."""
+    then the smallest mean error (records from before several speeds count their one speed; those from
+    before the error was logged rank after any with it)."""
     walking = record.get("walking_by_speed") or {"": record["walking"]}
     turning = record.get("turning_by_yaw_rate", {})
-    return (sum(walking.values()) + sum(turning.values()), -float(record["mean_abs_error_mps"]))
+    return (sum(walking.values()) + sum(turning.values()), -float(record.get("mean_abs_error_mps", math.inf)))
 
 
 def same_checks(a: dict, b: dict) -> bool:

@@ -78,6 +78,8 @@ def test_walk_rank_counts_every_speed_then_the_error():
     two = {"walking": 3, "walking_by_speed": {"0.2": 3, "0.4": 1}, "mean_abs_error_mps": 0.09}
     assert walk_rank(two) > walk_rank(one)
     assert walk_rank({**one, "mean_abs_error_mps": 0.01}) > walk_rank(one)
+    # the first checks of runs/quick logged no error yet: a resume of such a run still ranks them
+    assert walk_rank({"walking": 3}) < walk_rank(one) < walk_rank({"walking": 4})
 
 
 def test_legs_walk_speeds_checks_each_speed_and_yaw_rate(source_run, capsys):
