@@ -45,7 +45,9 @@ RESUMES_NAME = "resumes.jsonl"
 RESUME_MUTABLE = ("max_updates", "checkpoint_every", "log_every", "walk_check_every", "walk_check_designs",
                   "walk_check_speeds", "walk_check_yaw_rates", "device", "torch_threads")
 RESUME_TUNABLE = ("num_epochs", "num_minibatches", "entropy_coef", "desired_kl", "lr_min", "lr_max", "lr_factor",
-                  "clip_coef", "max_grad_norm", "symmetry_coef", "symmetry_mirrors")
+                  "clip_coef", "max_grad_norm", "symmetry_coef", "symmetry_mirrors", "num_envs")
+# (A change of num_envs, the environments per update, restarts every episode: the saved ones were of
+# the old count. Networks, optimiser, curriculum and counters carry on.)
 
 
 # -- set-up helpers ----------------------------------------------------------------------------------
@@ -451,14 +453,18 @@ class Trainer:
         torch.set_rng_state(ck["rng"]["torch"])
         if "cuda" in ck["rng"] and torch.cuda.is_available():
             torch.cuda.set_rng_state_all(ck["rng"]["cuda"])
-        if ck.get("env_state") is not None and hasattr(self.env, "set_state"):
-            self.env.set_state(ck["env_state"])
+        env_state = ck.get("env_state")
+        resized = int(ck["config"].get("num_envs", self.config.num_envs)) != self.config.num_envs
+        if env_state is not None and hasattr(self.env, "set_state") and not resized:
+            self.env.set_state(env_state)
             self.obs = ck["obs"].to(self.device)
         else:
-            warnings.warn("the environment could not be checkpointed: its episodes restart on resume", stacklevel=2)
+            if not resized:
+                warnings.warn("the environment could not be checkpointed: its episodes restart on resume",
+                              stacklevel=2)
             obs, _ = self.env.reset(seed=self.config.seed + self.update, options=self._reset_options())
             self.obs = _to_tensor(obs, self.device)
-            self.episode_return[:] = 0.0
+            self.episode_return = np.zeros(self.env.num_envs)
 
     def _trim_metrics(self) -> None:
         """Drop metric and walking-check lines written after the checkpoint a resumed run starts from."""

@@ -89,3 +89,25 @@ def test_resume_may_retune_ppo_and_journals_it(tmp_path):
     again = Trainer(None, tmp_path, resume=True, console=None, tensorboard=False)
     assert again.config.num_epochs == 2
     assert len((tmp_path / "resumes.jsonl").read_text().splitlines()) == 1
+
+
+def test_resume_may_change_the_environments_per_update(tmp_path):
+    import dataclasses
+    import json
+    t = Trainer(CFG, tmp_path, console=None, tensorboard=False)
+    t.run(updates=2)
+    saved = {k: v.clone() for k, v in t.policy.state_dict().items()}
+    half = dataclasses.replace(CFG, num_envs=8)
+    r = Trainer(half, tmp_path, resume=True, console=None, tensorboard=False)
+    # networks, curriculum and counters carry on; the episodes restart with the new count
+    assert all(torch.equal(saved[k], v) for k, v in r.policy.state_dict().items())
+    assert (r.curriculum.active == t.curriculum.active).all() and r.update == 2
+    assert r.env.num_envs == 8 and tuple(r.obs.shape) == (8, t.obs_dim) and r.episode_return.shape == (8,)
+    step = r.global_step
+    r.run(updates=2)
+    assert r.global_step == step + 2 * 8 * CFG.num_steps and r.update == 4
+    entries = [json.loads(ln) for ln in (tmp_path / "resumes.jsonl").read_text().splitlines()]
+    assert entries == [{"update": 2, "changed": {"num_envs": [16, 8]}}]
+    # and a plain resume of the resized run continues it exactly (its own episodes saved)
+    again = Trainer(None, tmp_path, resume=True, console=None, tensorboard=False)
+    assert again.env.num_envs == 8 and torch.equal(again.obs, r.obs)
