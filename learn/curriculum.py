@@ -169,3 +169,21 @@ class GridCurriculum:
         self.ema[...] = state["ema"]
         self.episodes[...] = state["episodes"]
         self._order = None
+
+
+def curriculum_reach(state: dict) -> list[dict]:
+    """Per delegate, how far its curriculum had opened (from `GridCurriculum.state_dict()`): the designs it
+    stands for, its active cells and area, and the largest |v_x| (at w_z = 0) and |w_z| (at v_x = 0) among
+    their centres; what the exported contract reports of the training."""
+    active = np.asarray(state["active"], dtype=bool)
+    half, size = np.asarray(state["half"], dtype=int), np.asarray(state["cell_size"], dtype=float)
+    labels = np.asarray(state["labels"])
+    out = []
+    for d in range(active.shape[0]):
+        ix, iw = np.nonzero(active[d])
+        i, j = ix - half[0], iw - half[1]
+        out.append({"delegate": d, "designs": int((labels == d).sum()), "cells": int(active[d].sum()),
+                    "area": round(float(active[d].sum() * np.prod(size)), 6),
+                    "max_vx_mps": round(float(np.abs(i[j == 0]).max(initial=0) * size[0]), 6),
+                    "max_wz_radps": round(float(np.abs(j[i == 0]).max(initial=0) * size[1]), 6)})
+    return out

@@ -163,6 +163,9 @@ def build_contract(ck: dict) -> dict:
         "training": {"update": ck["update"], "global_step": ck["global_step"], "episodes": ck["episodes"],
                      "elapsed_s": ck["elapsed_s"], "config": ck["config"]},
     }
+    if "curriculum" in ck:  # how far the commands trained on reached at this update
+        from .curriculum import curriculum_reach
+        contract["training"]["curriculum"] = curriculum_reach(ck["curriculum"])
     if env.get("task") == "quadruped locomotion":
         sources, action = quadruped_sources()
         contract["sources"] = sources

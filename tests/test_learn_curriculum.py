@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from learn.curriculum import GridCurriculum, kmeans
+from learn.curriculum import GridCurriculum, curriculum_reach, kmeans
 
 R_TH = math.exp(-25.0 * (0.1 ** 2 + 0.1 ** 2))  # on the unweighted score; ×2 on the weighted reward
 
@@ -148,3 +148,17 @@ def test_state_round_trip():
     assert np.array_equal(a.active, b.active) and np.allclose(a.ema, b.ema)
     rng1, rng2 = np.random.default_rng(5), np.random.default_rng(5)
     assert np.allclose(a.sample([0, 1, 2, 3], rng1)[0], b.sample([0, 1, 2, 3], rng2)[0])
+
+
+def test_reach_reports_how_far_each_delegate_opened():
+    pts = np.array([[0.0, 0.0], [0.1, 0.0], [5.0, 5.0], [5.1, 5.0], [5.0, 5.1]])
+    c = GridCurriculum(pts, num_delegates=2, max_command=(0.8, 0.8))
+    big = int(c.labels[2])
+    c.active[big, c.half[0] + 3, c.half[1]] = True       # v_x = +0.6 at w_z = 0
+    c.active[big, c.half[0] - 1, c.half[1] + 1] = True   # off both axes: counts as a cell only
+    c.active[big, c.half[0], c.half[1] - 2] = True       # w_z = -0.4 at v_x = 0
+    reach = {r["delegate"]: r for r in curriculum_reach(c.state_dict())}
+    assert reach[big] == {"delegate": big, "designs": 3, "cells": 4, "area": pytest.approx(0.16),
+                          "max_vx_mps": pytest.approx(0.6), "max_wz_radps": pytest.approx(0.4)}
+    assert (reach[1 - big]["cells"], reach[1 - big]["designs"]) == (1, 2)
+    assert reach[1 - big]["max_vx_mps"] == 0.0 and reach[1 - big]["max_wz_radps"] == 0.0

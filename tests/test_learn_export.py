@@ -44,6 +44,16 @@ def test_onnx_and_torchscript_match_torch(run_dir, tmp_path):
     assert contract["policy"]["input"]["shape"] == ["batch", ck["obs_dim"]]
     assert contract["observation"]["size"] == ck["obs_dim"]
     assert "control_rate_hz" in contract and "design" in contract and "action" in contract
+    # how far the training's curriculum had opened, per delegate, at the exported update
+    reach = contract["training"]["curriculum"]
+    state = ck["curriculum"]
+    assert [r["cells"] for r in reach] == state["active"].reshape(len(reach), -1).sum(1).tolist()
+    assert sum(r["designs"] for r in reach) == len(state["labels"])
+    for r, active in zip(reach, state["active"]):
+        i, j = np.nonzero(active)
+        i, j = i - state["half"][0], j - state["half"][1]
+        assert r["max_vx_mps"] == pytest.approx(0.2 * np.abs(i[j == 0]).max())
+        assert r["max_wz_radps"] == pytest.approx(0.2 * np.abs(j[i == 0]).max())
 
 
 def test_parity_detects_a_wrong_model():
