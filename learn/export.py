@@ -21,6 +21,7 @@ from laminate.errors import InputError
 from laminate.fileio import atomic_write, ensure_writable_dir
 
 from .checkpoint import load_checkpoint
+from .curriculum import curriculum_reach
 from .networks import ActorCritic, DeterministicPolicy
 
 ONNX_NAME = "policy.onnx"
@@ -164,7 +165,6 @@ def build_contract(ck: dict) -> dict:
                      "elapsed_s": ck["elapsed_s"], "config": ck["config"]},
     }
     if "curriculum" in ck:  # how far the commands trained on reached at this update
-        from .curriculum import curriculum_reach
         contract["training"]["curriculum"] = curriculum_reach(ck["curriculum"])
     if env.get("task") == "quadruped locomotion":
         sources, action = quadruped_sources()
