@@ -53,3 +53,17 @@ def test_shipped_policy_reaches_the_speeds_the_readme_states_on_space_40():
     reach = check_reach(SHIPPED_DIR, DesignSet.space(40).legs, (0.2, 0.4), yaw_rates=())
     counts = [s["walking"] for s in reach["speeds"]]
     assert counts[0] >= at_02 and counts[1] >= at_04, f"walking at ±0.2, ±0.4 m/s: {counts}"
+
+
+def test_shipped_policy_curriculum_reach_is_what_the_readme_states():
+    """The contract records how far the training's curriculum had opened at the shipped update; the
+    README states for how many delegates it reached ±0.6 m/s (at w_z = 0) and ±0.4 rad/s (at v_x = 0)."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    found = re.findall(r"curriculum had opened ±0\.6 m/s and ±0\.4 rad/s for (\d+) of its (\d+) delegates", text)
+    assert len(found) == 1, f"the README should state the shipped update's curriculum reach once, found {found}"
+    reach = json.loads((SHIPPED_DIR / "contract.json").read_text())["training"]["curriculum"]
+    opened = sum(r["max_vx_mps"] >= 0.6 - 1e-9 and r["max_wz_radps"] >= 0.4 - 1e-9 for r in reach)
+    assert (opened, len(reach)) == (int(found[0][0]), int(found[0][1]))
