@@ -32,15 +32,21 @@ def test_shipped_policy_reads_the_whole_space_on_its_own_scale():
     assert len(contract["design"]["set"]) == len(space)
 
 
-def readme_reach_claim() -> tuple[int, int]:
-    """(walking at ±0.2, walking at ±0.4) on space:40 as the README states them."""
+def readme_statement(pattern: str, what: str) -> tuple[int, ...]:
+    """The numbers of the one README sentence matching `pattern` (it must occur exactly once)."""
     import re
     from pathlib import Path
 
     text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    found = re.findall(r"(\d+) of 40 walk at ±0\.2 m/s, (\d+) of 40 at ±0\.4 m/s", text)
-    assert len(found) == 1, f"the README should state once how many of space:40 walk at ±0.2 and ±0.4, found {found}"
-    return int(found[0][0]), int(found[0][1])
+    found = re.findall(pattern, text)
+    assert len(found) == 1, f"the README should state once {what}, found {found}"
+    return tuple(int(x) for x in found[0])
+
+
+def readme_reach_claim() -> tuple[int, int]:
+    """(walking at ±0.2, walking at ±0.4) on space:40 as the README states them."""
+    return readme_statement(r"(\d+) of 40 walk at ±0\.2 m/s, (\d+) of 40 at ±0\.4 m/s",
+                            "how many of space:40 walk at ±0.2 and ±0.4")
 
 
 def test_shipped_policy_reaches_the_speeds_the_readme_states_on_space_40():
@@ -58,12 +64,8 @@ def test_shipped_policy_reaches_the_speeds_the_readme_states_on_space_40():
 def test_shipped_policy_curriculum_reach_is_what_the_readme_states():
     """The contract records how far the training's curriculum had opened at the shipped update; the
     README states for how many delegates it reached ±0.6 m/s (at w_z = 0) and ±0.4 rad/s (at v_x = 0)."""
-    import re
-    from pathlib import Path
-
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    found = re.findall(r"curriculum had opened ±0\.6 m/s and ±0\.4 rad/s for (\d+) of its (\d+) delegates", text)
-    assert len(found) == 1, f"the README should state the shipped update's curriculum reach once, found {found}"
+    stated = readme_statement(r"curriculum had opened ±0\.6 m/s and ±0\.4 rad/s for (\d+) of its (\d+) delegates",
+                              "the shipped update's curriculum reach")
     reach = json.loads((SHIPPED_DIR / "contract.json").read_text())["training"]["curriculum"]
     opened = sum(r["max_vx_mps"] >= 0.6 - 1e-9 and r["max_wz_radps"] >= 0.4 - 1e-9 for r in reach)
-    assert (opened, len(reach)) == (int(found[0][0]), int(found[0][1]))
+    assert (opened, len(reach)) == stated
