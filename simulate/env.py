@@ -53,6 +53,7 @@ SENSOR_FRAME = (("joint_pos", 8), ("joint_vel", 8), ("gravity", 3), ("angular_ve
 EPISODE_FIELDS = ("env_ids", "design_ids", "cells", "commands", "mean_tracking_reward", "length", "terminated",
                   "mean_power_w", "mean_body_velocity", "reward_terms")
 
+_STRINGS = ("terrain_kind", "terrain_tilt", "terrain_roughness_draw")
 _NESTED = {"randomisation": RandomisationRanges, "rewards": RewardWeights, "noise": SensorNoise,
            "latency": LatencyConfig}
 
@@ -83,9 +84,12 @@ class EnvConfig:
     rewards: RewardWeights = RewardWeights()
     noise: SensorNoise = SensorNoise()
     latency: LatencyConfig = LatencyConfig()
-    terrain_max_tilt_rad: float = 0.0873  # floor roll and pitch uniform in ±this per episode
-    terrain_roughness_m: float = 0.01  # floor bump heights uniform in [0, this], new floor per episode
+    terrain_max_tilt_rad: float = 0.0873  # floor slope per episode at most this (see terrain_tilt)
+    terrain_roughness_m: float = 0.01  # largest bump height (see terrain_roughness_draw)
     terrain_kind: str = "hfield"  # "hfield" (roughness) or "plane" (flat, fastest; roughness ignored)
+    terrain_tilt: str = "one_axis"  # published: one tilt about the floor's y axis; or "roll_pitch"
+    terrain_roughness_draw: str = "per_episode"  # published: bump height U(0, max) per episode; or "fixed"
+    terrain_cell_m: float = 0.02  # heightfield grid spacing (published: 2 cm)
     terrain_half_size_m: float = 4.0  # floor compiled as [-half, half]²; leaving it (minus margin) truncates
     terrain_margin_m: float = 0.25
     hip_window_steps: int = 50  # hip off-centre term: mean hip angle over this many steps
@@ -96,7 +100,7 @@ class EnvConfig:
         for name, kind in _NESTED.items():
             object.__setattr__(self, name, _nested(name, getattr(self, name), kind))
         for f in fields(self):
-            if f.name in _NESTED or f.name == "terrain_kind":
+            if f.name in _NESTED or f.name in _STRINGS:
                 continue
             v = getattr(self, f.name)
             kind = int if f.type in (int, "int") else float
@@ -123,7 +127,7 @@ class EnvConfig:
                              f"got {self.episode_s:g} s")
         if self.terrain_kind not in ("hfield", "plane"):
             raise InputError(f"env terrain_kind: expected hfield or plane, got {self.terrain_kind!r}")
-        TerrainRanges(self.terrain_max_tilt_rad, self.terrain_roughness_m)  # validates both
+        self.terrain  # validates tilt, roughness and their draws
         if self.terrain_half_size_m <= self.terrain_margin_m or self.terrain_margin_m < 0:
             raise InputError("env terrain_half_size_m: must exceed terrain_margin_m >= 0")
         if self.hip_window_steps < 1:
@@ -147,7 +151,8 @@ class EnvConfig:
     def terrain(self) -> TerrainRanges:
         """Tilt and roughness drawn per episode (a plane floor has no roughness)."""
         rough = self.terrain_roughness_m if self.terrain_kind == "hfield" else 0.0
-        return TerrainRanges(self.terrain_max_tilt_rad, rough)
+        return TerrainRanges(self.terrain_max_tilt_rad, rough, tilt=self.terrain_tilt,
+                             roughness=self.terrain_roughness_draw)
 
     def with_overrides(self, overrides: typing.Mapping[str, object]) -> "EnvConfig":
         """A copy with `name` or `group.name` (e.g. `randomisation.floor_friction`) set; unknown names raise."""
@@ -177,6 +182,7 @@ class EnvConfig:
         from .model import RobotConfig
         from .terrain import TerrainConfig
         terrain = TerrainConfig(kind=self.terrain_kind, half_size_m=self.terrain_half_size_m,
+                                cell_m=self.terrain_cell_m,
                                 roughness_m=self.terrain_roughness_m if self.terrain_kind == "hfield" else 0.0)
         return RobotConfig(timestep_s=self.physics_dt, terrain=terrain)
 

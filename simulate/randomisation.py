@@ -16,6 +16,9 @@ from laminate.errors import InputError
 from laminate.errors import finite_number as _number
 
 NUM_JOINTS = 8
+SERVO_DRAWS = ("shared", "per_servo")
+TILTS = ("one_axis", "roll_pitch")
+ROUGHNESS_DRAWS = ("per_episode", "fixed")
 
 
 def _range(name: str, value, lower: float | None = None, upper: float | None = None,
@@ -42,7 +45,12 @@ def _range(name: str, value, lower: float | None = None, upper: float | None = N
 
 @dataclass(frozen=True)
 class RandomisationRanges:
-    """Per-episode ranges. Servo terms are factors on the identified values (each servo drawn alone)."""
+    """Per-episode ranges. Servo terms are factors on the identified values.
+
+    `servo_draw` says who shares a draw: "shared" (the published protocol: one factor per term and
+    episode for all eight servos, so the robot stays left-right symmetric) or "per_servo" (each
+    servo drawn alone: an asymmetric robot, harder than what the published policy was evaluated on).
+    """
 
     servo_kp_scale: tuple[float, float] = (0.9, 1.1)
     servo_damping_scale: tuple[float, float] = (0.9, 1.1)
@@ -51,10 +59,16 @@ class RandomisationRanges:
     servo_torque_limit_scale: tuple[float, float] = (0.9, 1.1)
     floor_friction: tuple[float, float] = (0.4, 1.0)
     start_yaw_rad: tuple[float, float] = (-math.pi, math.pi)
+    servo_draw: str = "shared"
 
     def __post_init__(self):
+        if self.servo_draw not in SERVO_DRAWS:
+            raise InputError(f"randomisation.servo_draw: expected one of {', '.join(SERVO_DRAWS)}, "
+                             f"got {self.servo_draw!r}")
         for f in fields(self):
             name = f"randomisation.{f.name}"
+            if f.name == "servo_draw":
+                continue
             if f.name.endswith("_scale"):
                 v = _range(name, getattr(self, f.name), lower=0.0, strict_lower=True)
             elif f.name == "floor_friction":
@@ -73,14 +87,29 @@ class RandomisationRanges:
 
 @dataclass(frozen=True)
 class TerrainRanges:
-    """Floor roll and pitch uniform in ±max_tilt_rad, bump heights uniform in [0, roughness_m]."""
+    """The floor drawn per episode.
+
+    tilt "one_axis" (the published protocol): one rotation about the floor's y axis uniform in
+    ±max_tilt_rad; with the body's start heading uniform, the slope's direction relative to the
+    robot is random and its size at most max_tilt_rad. "roll_pitch": roll and pitch each uniform
+    in ±max_tilt_rad (a steeper floor, up to √2 times as steep).
+    roughness "per_episode" (published): a bump height h uniform in [0, roughness_m] per episode,
+    the cells uniform in [0, h]; "fixed": h = roughness_m in every episode.
+    """
 
     max_tilt_rad: float = 0.0873
     roughness_m: float = 0.01
+    tilt: str = "one_axis"
+    roughness: str = "per_episode"
 
     def __post_init__(self):
         object.__setattr__(self, "max_tilt_rad", _number("terrain.max_tilt_rad", self.max_tilt_rad, 0.0, 0.5))
         object.__setattr__(self, "roughness_m", _number("terrain.roughness_m", self.roughness_m, 0.0, 0.05))
+        if self.tilt not in TILTS:
+            raise InputError(f"terrain.tilt: expected one of {', '.join(TILTS)}, got {self.tilt!r}")
+        if self.roughness not in ROUGHNESS_DRAWS:
+            raise InputError(f"terrain.roughness: expected one of {', '.join(ROUGHNESS_DRAWS)}, "
+                             f"got {self.roughness!r}")
 
 
 @dataclass(frozen=True)
@@ -138,16 +167,27 @@ def sample(ranges: RandomisationRanges, terrain: TerrainRanges, n: int,
     def u(r, shape):
         return rng.uniform(r[0], r[1], size=shape)
 
+    def servo(r):  # (n, 8): one column broadcast to all servos when they share the draw
+        if ranges.servo_draw == "shared":
+            return np.repeat(u(r, (n, 1)), NUM_JOINTS, axis=1)
+        return u(r, (n, NUM_JOINTS))
+
     t = terrain.max_tilt_rad
+    kp, damping, armature = servo(ranges.servo_kp_scale), servo(ranges.servo_damping_scale), \
+        servo(ranges.servo_armature_scale)
+    friction, torque_limit = servo(ranges.servo_friction_scale), servo(ranges.servo_torque_limit_scale)
+    floor_friction = u(ranges.floor_friction, (n,))
+    if terrain.tilt == "one_axis":
+        roll, pitch = np.zeros(n), u((-t, t), (n,))
+    else:
+        roll, pitch = u((-t, t), (n,)), u((-t, t), (n,))
+    start_yaw = u(ranges.start_yaw_rad, (n,))
+    if terrain.roughness == "per_episode":
+        roughness = u((0.0, terrain.roughness_m), (n,))
+    else:
+        roughness = np.full(n, terrain.roughness_m)
     return EpisodeRandomisation(
-        kp_scale=u(ranges.servo_kp_scale, (n, NUM_JOINTS)),
-        damping_scale=u(ranges.servo_damping_scale, (n, NUM_JOINTS)),
-        armature_scale=u(ranges.servo_armature_scale, (n, NUM_JOINTS)),
-        friction_scale=u(ranges.servo_friction_scale, (n, NUM_JOINTS)),
-        torque_limit_scale=u(ranges.servo_torque_limit_scale, (n, NUM_JOINTS)),
-        floor_friction=u(ranges.floor_friction, (n,)),
-        floor_roll_rad=u((-t, t), (n,)),
-        floor_pitch_rad=u((-t, t), (n,)),
-        start_yaw_rad=u(ranges.start_yaw_rad, (n,)),
-        roughness_m=np.full(n, terrain.roughness_m),
+        kp_scale=kp, damping_scale=damping, armature_scale=armature, friction_scale=friction,
+        torque_limit_scale=torque_limit, floor_friction=floor_friction, floor_roll_rad=roll,
+        floor_pitch_rad=pitch, start_yaw_rad=start_yaw, roughness_m=roughness,
     )

@@ -1,13 +1,13 @@
 """Cheap terrain: floor tilt as a rotated gravity vector, roughness as a small coarse heightfield.
 
-The floor is randomised per episode (docs/robot-and-simulation.md): roll and pitch within +-0.0873 rad, uniform
-random heights 0 to 0.01 m, friction 0.4 to 1.0. A 500x500 heightfield made the published
+The floor is randomised per episode (docs/robot-and-simulation.md): one tilt within +-0.0873 rad, a bump
+height uniform in 0 to 0.01 m with the cells uniform below it, friction 0.4 to 1.0. A 500x500 heightfield made the published
 model about 3x slower, so here:
 
 - tilt costs nothing: the floor stays the world's xy plane and gravity is tilted instead
   (`model.opt.gravity`, see `tilted_gravity`). Everything measured "relative to the floor"
   is then simply the world frame; the floor normal is world +z.
-- roughness is a coarse heightfield (default 4 cm cells over 8 m x 8 m) whose normalised
+- roughness is a heightfield (default 2 cm cells, as published, over 8 m x 8 m) whose normalised
   heights are uniform in [0, 1]; MuJoCo scales them by `model.hfield_size[hfield, 2]`, so the
   per-episode roughness amplitude is one number written in place (0 is allowed at run time).
 - `kind="plane"` drops roughness for the fastest model (tilt and friction still work).
@@ -36,7 +36,7 @@ class TerrainConfig:
 
     kind: str = "hfield"
     half_size_m: float = 4.0  # floor spans [-half, half]^2; leaving it truncates an episode
-    cell_m: float = 0.04  # heightfield grid spacing (201 x 201 points over 8 m)
+    cell_m: float = 0.02  # heightfield grid spacing, as published (401 x 401 points over 8 m)
     roughness_m: float = MAX_ROUGHNESS_M  # compiled height scale (hfield_size[:, 2])
     roll_rad: float = 0.0  # compiled tilt (gravity direction); the env sets its own per episode
     pitch_rad: float = 0.0

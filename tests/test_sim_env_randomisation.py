@@ -32,7 +32,7 @@ def test_samples_inside_ranges_and_reproducible():
         assert v.min() >= 0.9 and v.max() <= 1.1 and v.std() > 0.05
     assert a.floor_friction.min() >= 0.4 and a.floor_friction.max() <= 1.0
     assert np.abs(a.floor_roll_rad).max() <= t.max_tilt_rad and np.abs(a.floor_pitch_rad).max() <= t.max_tilt_rad
-    assert np.abs(a.floor_roll_rad).max() > 0.08
+    assert np.abs(a.floor_pitch_rad).max() > 0.08
     noise = SensorNoise().sample(5000, np.random.default_rng(0))
     assert np.abs(noise["joint_vel"]).max() <= 1.0 and np.abs(noise["joint_vel"]).max() > 0.99
     assert np.abs(noise["gravity"]).max() <= 0.05
@@ -107,3 +107,54 @@ def test_design_sets_by_name_spread_over_the_shipped_space():
                      ("nope.csv", "expected a designs CSV file, 'space' or 'space:N'")):
         with pytest.raises(InputError, match=msg):
             DesignSet.from_spec(bad)
+
+
+def test_defaults_are_the_published_protocol():
+    """One draw per servo term shared by all eight servos, one floor tilt about y within ±5°, a bump
+    height uniform in [0, 10 mm] per episode (on a 2 cm grid), the start heading uniform."""
+    from simulate.env import EnvConfig
+    from simulate.terrain import TerrainConfig
+    a = sample(RandomisationRanges(), TerrainRanges(), 20000, np.random.default_rng(3))
+    for name in ("kp_scale", "damping_scale", "armature_scale", "friction_scale", "torque_limit_scale"):
+        v = getattr(a, name)
+        np.testing.assert_array_equal(v, np.repeat(v[:, :1], 8, axis=1))  # the same factor for every servo
+        assert v.min() >= 0.9 and v.max() <= 1.1 and abs(v[:, 0].mean() - 1.0) < 0.005
+    assert not np.array_equal(a.kp_scale[:, 0], a.damping_scale[:, 0])  # one draw per term, not one in all
+    np.testing.assert_array_equal(a.floor_roll_rad, 0.0)
+    assert np.abs(a.floor_pitch_rad).max() <= math.radians(5.0) + 1e-4
+    assert np.abs(a.floor_pitch_rad).max() > 0.087 and abs(a.floor_pitch_rad.mean()) < 0.002
+    assert a.roughness_m.min() >= 0.0 and a.roughness_m.max() <= 0.01
+    assert abs(a.roughness_m.mean() - 0.005) < 1e-4 and a.roughness_m.std() > 0.0028  # uniform: 0.00289
+    assert a.start_yaw_rad.min() < -3.1 and a.start_yaw_rad.max() > 3.1
+    cfg = EnvConfig()
+    assert (cfg.terrain_tilt, cfg.terrain_roughness_draw, cfg.terrain_cell_m) == ("one_axis", "per_episode", 0.02)
+    assert cfg.robot_config().terrain.cell_m == 0.02 and TerrainConfig().cell_m == 0.02
+    assert cfg.terrain == TerrainRanges()
+
+
+def test_harder_protocol_still_available():
+    """Each servo drawn alone, roll and pitch both tilted, the full bump height every episode."""
+    r, t = RandomisationRanges(servo_draw="per_servo"), TerrainRanges(tilt="roll_pitch", roughness="fixed")
+    a = sample(r, t, 5000, np.random.default_rng(1))
+    assert a.kp_scale[:, 0].std() > 0.05 and np.abs(a.kp_scale[:, 0] - a.kp_scale[:, 1]).max() > 0.1
+    assert np.abs(a.floor_roll_rad).max() > 0.08 and np.abs(a.floor_pitch_rad).max() > 0.08
+    np.testing.assert_array_equal(a.roughness_m, 0.01)
+    with pytest.raises(InputError, match="randomisation.servo_draw"):
+        RandomisationRanges(servo_draw="each")
+    with pytest.raises(InputError, match="terrain.tilt"):
+        TerrainRanges(tilt="both")
+    with pytest.raises(InputError, match="terrain.roughness"):
+        TerrainRanges(roughness="max")
+
+
+def test_env_draws_one_servo_factor_for_all_eight(tmp_path):
+    """The env writes the shared factor into each servo's model values."""
+    from simulate.env import EnvConfig, LocomotionEnv
+    env = LocomotionEnv(DesignSet.example(), EnvConfig(num_envs=3, threads=1, episode_s=0.2), seed=5)
+    env.reset(seed=5)
+    kp = env._params["kp"]
+    nominal = env._nominal["kp"][env.design_ids]
+    ratio = kp / nominal
+    np.testing.assert_allclose(ratio, np.repeat(ratio[:, :1], 8, axis=1))
+    assert env.models[0].hfield_size[env.layout.floor_hfield, 2] <= 0.01
+    env.close()

@@ -133,7 +133,7 @@ def test_floor_terms_in_place(model):
     np.testing.assert_allclose([floor_height(*p) for p in xy], np.array(rough) / 2, atol=1e-6)
     set_floor(m, lay, roughness_m=0.0)
     np.testing.assert_allclose([floor_height(*p) for p in xy], 0.0, atol=1e-9)
-    set_floor(m, lay, roughness_m=0.01, heights=np.ones((201, 201)))
+    set_floor(m, lay, roughness_m=0.01, heights=np.ones((TerrainConfig().grid_points,) * 2))
     np.testing.assert_allclose([floor_height(*p) for p in xy], 0.01, atol=1e-6)
     set_floor(m, lay, friction=0.4, roll_rad=0.05, pitch_rad=0.0)
     np.testing.assert_allclose(m.opt.gravity, tilted_gravity(0.05, 0.0))
