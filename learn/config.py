@@ -44,6 +44,7 @@ class TrainConfig:
     value_coef: float = 0.5
     clip_value_loss: bool = True
     entropy_coef: float = 0.01
+    normalise_reward: bool = True  # rewards ÷ running std of the discounted return, clipped ±10 (published code)
     normalise_advantages: bool = True
     max_grad_norm: float = 0.5
     # adaptive learning rate from the KL (published code)
@@ -78,6 +79,10 @@ class TrainConfig:
     walk_check_designs: str = ""  # designs of the walking check: "" (the training designs), space:N or a CSV
     walk_check_speeds: tuple = (0.2,)  # |v_x| of the walking check, m/s; the best check walks most at all speeds
     walk_check_yaw_rates: tuple = ()  # |w_z| of a turning check at v_x = 0, rad/s, counted with the walks (none: ())
+    eval_check_every: int = 0  # updates between evaluation-protocol checks (learn.evalcheck; 0 = none); they pick best.pt
+    eval_check_designs: str = "space:4"  # the check's legs: space:N or a designs CSV
+    eval_check_max_vx_cell: int = 3  # the check's grid: v_x cells -max..max (0.2 m/s each)
+    eval_check_max_wz_cell: int = 1  # w_z cells -max..max (0.2 rad/s each)
 
     def __post_init__(self):
         object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
@@ -107,6 +112,11 @@ class TrainConfig:
                 raise InputError(f"{name}: must be >= 1, got {getattr(self, name)}")
         if self.walk_check_every < 0:
             raise InputError(f"walk_check_every: must be >= 0 (0 = no walking checks), got {self.walk_check_every}")
+        if self.eval_check_every < 0:
+            raise InputError(f"eval_check_every: must be >= 0 (0 = no eval checks), got {self.eval_check_every}")
+        for name in ("eval_check_max_vx_cell", "eval_check_max_wz_cell"):
+            if not 0 <= getattr(self, name) <= 50:
+                raise InputError(f"{name}: expected a whole number in 0..50, got {getattr(self, name)}")
         if self.torch_threads < 0:
             raise InputError(f"torch_threads: must be >= 0, got {self.torch_threads}")
         if self.num_minibatches > self.num_envs * self.num_steps:
@@ -162,11 +172,16 @@ class TrainConfig:
         unknown = sorted(set(d) - known)
         if unknown:
             raise InputError(f"{source}: unknown key(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
-        values = {}
+        values = dict(LEGACY_DEFAULTS)  # what a config written before a key existed meant by its absence
         for f in fields(cls):
             if f.name in d:
                 values[f.name] = _coerce(f.name, _field_type(f), d[f.name], source)
         return cls(**values)
+
+
+# Keys added after runs were saved, and the behaviour those runs had: a saved config without the key
+# means this value, not today's default (runs/space trained on raw rewards).
+LEGACY_DEFAULTS = {"normalise_reward": False}
 
 
 def _field_type(f: dataclasses.Field):

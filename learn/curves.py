@@ -42,6 +42,30 @@ def read_walks(run_dir: str | Path, until: int | None = None) -> list[dict]:
     return [r for r in rows if until is None or r["update"] <= until]
 
 
+def read_evals(run_dir: str | Path, until: int | None = None) -> list[dict]:
+    """The run's evaluation-protocol checks (evals.jsonl, written with eval_check_every > 0); [] when none."""
+    path = Path(run_dir) / "evals.jsonl"
+    if not path.exists():
+        return []
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return [r for r in rows if until is None or r["update"] <= until]
+
+
+def _plot_evals(ax, evals: list[dict], total_samples: float) -> None:
+    """The eval checks' summed curation metrics over the run (learn.evalcheck)."""
+    x = np.array([e["global_step"] for e in evals], dtype=float) / 1e6
+    ax.plot(x, [e["sum_m_vx"] for e in evals], "o-", label="Σ m_vx (m/s, over kept cells)")
+    ax.plot(x, [e["sum_m_wz"] for e in evals], "s--", ms=4, label="Σ m_wz (rad/s, over kept cells)")
+    last = evals[-1]
+    ax.set_title(f"eval check (legs eval's protocol): {last['designs']} legs, cells |i| <= "
+                 f"{last['check']['max_vx_cell']}, |j| <= {last['check']['max_wz_cell']}", fontsize=10)
+    ax.set_xlabel("environment samples (millions)")
+    ax.set_ylim(bottom=0)
+    ax.set_xlim(0, total_samples / 1e6 * 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+
+
 def _series(rows: list[dict], key: str):
     x = np.array([r["global_step"] for r in rows if key in r], dtype=float)
     y = np.array([r[key] for r in rows if key in r], dtype=float)
@@ -72,8 +96,16 @@ def plot_curves(run_dir: str | Path, out_png: str | Path, title: str | None = No
             raise InputError(f"--until: the run logged no update <= {until}")
     out = ensure_writable_file(out_png, "--out")
     walks = read_walks(run_dir, until)
+    evals = read_evals(run_dir, until)
     window = max(1, len(rows) // 100)
-    fig, axes = plt.subplots(2, 4 if walks else 3, figsize=(20 if walks else 15, 7.5))
+    wide = bool(walks or evals)
+    fig, axes = plt.subplots(2, 4 if wide else 3, figsize=(20 if wide else 15, 7.5))
+    if wide:
+        axes.ravel()[-2].axis("off")
+    if evals:
+        ax = axes.ravel()[-2] if walks else axes.ravel()[-1]
+        ax.axis("on")
+        _plot_evals(ax, evals, rows[-1]["global_step"])
     if walks:
         ax = axes.ravel()[-1]
         x = np.array([w["global_step"] for w in walks], dtype=float) / 1e6
@@ -95,7 +127,6 @@ def plot_curves(run_dir: str | Path, out_png: str | Path, title: str | None = No
         ax.set_xlim(0, rows[-1]["global_step"] / 1e6 * 1.02)  # the whole run, like the other panels
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-        axes.ravel()[-2].axis("off")
     for ax, (label, keys) in zip(axes.ravel(), PANELS):
         if isinstance(keys, str):
             keys = sorted({k for r in rows for k in r if k.startswith(keys)}, key=lambda k: int(k.rsplit("_", 1)[1]))

@@ -31,21 +31,29 @@ from .checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
 from .config import TrainConfig
 from .curriculum import GridCurriculum
 from .networks import ActorCritic
+from .normalise import RewardNormaliser
 from .ppo import PPO, PPOSettings
 from .storage import RolloutStorage
 
 METRICS_NAME = "metrics.jsonl"
 TENSORBOARD_DIR = "tensorboard"
 WALKS_NAME = "walks.jsonl"
+EVALS_NAME = "evals.jsonl"
 BEST_NAME = "best.pt"
 RESUMES_NAME = "resumes.jsonl"
 # Keys a resumed run may change. The first do not alter what is learnt; the PPO settings after them change
 # only the updates still to come (nothing saved depends on them), and each such change is journalled in
 # resumes.jsonl with the update it took effect at, so a run's history stays readable.
 RESUME_MUTABLE = ("max_updates", "checkpoint_every", "log_every", "walk_check_every", "walk_check_designs",
-                  "walk_check_speeds", "walk_check_yaw_rates", "device", "torch_threads")
+                  "walk_check_speeds", "walk_check_yaw_rates", "device", "torch_threads", "eval_check_every",
+                  "eval_check_designs", "eval_check_max_vx_cell", "eval_check_max_wz_cell")
 RESUME_TUNABLE = ("num_epochs", "num_minibatches", "entropy_coef", "desired_kl", "lr_min", "lr_max", "lr_factor",
-                  "clip_coef", "max_grad_norm", "symmetry_coef", "symmetry_mirrors", "num_envs")
+                  "clip_coef", "max_grad_norm", "symmetry_coef", "symmetry_mirrors", "num_envs",
+                  "normalise_reward", "init_log_std")
+# (Turning normalise_reward on for a trained critic first measures the return's spread over
+# REWARD_SCALE_WARMUP_STEPS steps, then rescales the critic's output to the normalised returns; a
+# change of init_log_std on resume resets the actor's log-std to it: exploration restored.)
+REWARD_SCALE_WARMUP_STEPS = 100
 # (A change of num_envs, the environments per update, restarts every episode: the saved ones were of
 # the old count. Networks, optimiser, curriculum and counters carry on.)
 
@@ -176,6 +184,7 @@ class Trainer:
             cell_size=(config.cell_vx, config.cell_wz), max_command=(config.max_vx, config.max_wz),
             ema_alpha=config.ema_alpha, threshold=config.tracking_threshold, seed=config.seed)
         self.env.command_sampler = self.curriculum
+        self.reward_norm = RewardNormaliser(config.num_envs, config.gamma) if config.normalise_reward else None
 
         # counters
         self.update = 0
@@ -185,9 +194,13 @@ class Trainer:
         self.episode_return = np.zeros(config.num_envs)
         self._last_episode: dict = {}  # newest episode statistics, for the console
         self._walk_legs = None  # the walking check's legs when they are not the training designs (built once)
+        self._eval_pairs = None  # (EvalCheck, its legs' (design, shape) vectors), built at the first eval check
 
         if checkpoint is not None:
             self._restore(checkpoint)
+            if config.init_log_std != saved.init_log_std:
+                with torch.no_grad():
+                    self.policy.log_std.fill_(config.init_log_std)
         else:
             obs, _ = self.env.reset(seed=config.seed, options=self._reset_options())
             self.obs = _to_tensor(obs, self.device)
@@ -198,6 +211,37 @@ class Trainer:
             from torch.utils.tensorboard import SummaryWriter
             self.writer = SummaryWriter(str(self.out_dir / TENSORBOARD_DIR), purge_step=self.global_step or None)
         self._trim_metrics()
+        trained_critic = checkpoint is not None or bool(config.init_from)
+        if self.reward_norm is not None and self.reward_norm.count == 0 and trained_critic:
+            self._rescale_critic_to_normalised_returns(REWARD_SCALE_WARMUP_STEPS)
+
+    def _rescale_critic_to_normalised_returns(self, steps: int) -> None:
+        """Step the current policy `steps` times to estimate the discounted return's spread, then divide the
+        critic's output by it: the value of normalised rewards is the old value ÷ σ. The steps count as
+        samples; their episodes feed the curriculum as any others do."""
+        log = _Accumulator()
+        for _ in range(steps):
+            action, *_ = self.policy.act(self.obs)
+            obs, reward, terminated, truncated, info = self.env.step(self._env_action(action))
+            self.reward_norm.observe(reward, np.asarray(terminated) | np.asarray(truncated))
+            self.obs = _to_tensor(obs, self.device)
+            self.episode_return += np.asarray(reward, dtype=float)
+            episodes = info.get("episodes")
+            if episodes is not None and len(episodes["env_ids"]):
+                self._finish_episodes(episodes, log)
+        self.global_step += steps * self.config.num_envs
+        head = self.policy.critic[-1]
+        with torch.no_grad():
+            head.weight.div_(self.reward_norm.std)
+            head.bias.div_(self.reward_norm.std)
+        if self.console is not None:
+            print(f"legs train: rewards normalised from here on; return std {self.reward_norm.std:.3f} measured over "
+                  f"{steps} steps, the critic rescaled to it", flush=True,
+                  file=sys.stdout if self.console == "stdout" else self.console)
+
+    @staticmethod
+    def _env_action(action: torch.Tensor) -> np.ndarray:
+        return action.clamp(-1.0, 1.0).cpu().numpy()
 
     def _journal_tuning(self, saved: TrainConfig, config: TrainConfig, update: int) -> None:
         """Record PPO settings changed on this resume (resumes.jsonl, entries from later updates dropped, as
@@ -229,9 +273,10 @@ class Trainer:
         self.storage.clear()
         for _ in range(cfg.num_steps):
             action, log_prob, value, mean, std = policy.act(self.obs)
-            obs, reward, terminated, truncated, info = env.step(action.clamp(-1.0, 1.0).cpu().numpy())
+            obs, reward, terminated, truncated, info = env.step(self._env_action(action))
             terminated = np.asarray(terminated, dtype=bool)
             truncated = np.asarray(truncated, dtype=bool) & ~terminated
+            learnt = reward if self.reward_norm is None else self.reward_norm(reward, terminated | truncated)
 
             # time-limit truncation: bootstrap from the episode's real final observation
             final_values = torch.zeros(cfg.num_envs, device=self.device)
@@ -239,7 +284,7 @@ class Trainer:
             if cut.size:
                 with torch.no_grad():
                     final_values[cut] = policy.value(_to_tensor(info["final_obs"][cut], self.device))
-            reward_t = _to_tensor(reward, self.device)
+            reward_t = _to_tensor(learnt, self.device)
             self.storage.add(self.obs, action, log_prob, value, mean, std, reward_t,
                              torch.as_tensor(terminated, device=self.device),
                              torch.as_tensor(truncated, device=self.device), final_values)
@@ -291,6 +336,8 @@ class Trainer:
             scalars[f"curriculum/area_delegate_{k}"] = float(a)
         scalars["curriculum/area_mean"] = float(area.mean())
         scalars["episode/count_total"] = float(self.episodes)
+        if self.reward_norm is not None:
+            scalars["train/return_std"] = self.reward_norm.std
         return scalars
 
     # -- the loop --------------------------------------------------------------------------------------
@@ -310,6 +357,8 @@ class Trainer:
                     self.save()
                 if cfg.walk_check_every and self.update % cfg.walk_check_every == 0 and cfg.task == "locomotion":
                     self.walk_check()
+                if cfg.eval_check_every and self.update % cfg.eval_check_every == 0 and cfg.task == "locomotion":
+                    self.eval_check()
         finally:
             if self.writer is not None:
                 self.writer.flush()
@@ -323,7 +372,8 @@ class Trainer:
         TensorBoard (walk/designs_walking_V, walk/designs_turning_W), and keeps the checkpoint of the best
         check so far as RUN/best.pt: most designs walking and turning summed over the speeds and yaw
         rates, then the smallest mean |v_x − command|, among the earlier checks of the same speeds and
-        yaw rates (a resume that changes them starts the best afresh).
+        yaw rates (a resume that changes them starts the best afresh). With eval checks on
+        (eval_check_every > 0) those pick best.pt instead, and this check only logs.
         Touches no RNG the training uses: a run with checks trains exactly like one without.
         """
         import tempfile
@@ -358,6 +408,7 @@ class Trainer:
         improved = walk_rank(record) > best
         with open(path, "a") as fh:
             fh.write(json.dumps(record) + "\n")
+        improved = improved and not self.config.eval_check_every
         if improved:
             save_checkpoint(self.out_dir / BEST_NAME, state)
         if self.writer is not None:
@@ -375,6 +426,53 @@ class Trainer:
                   f", mean |v_x - command| {record['mean_abs_error_mps']:.3f} m/s"
                   f"{' (best so far, kept as ' + BEST_NAME + ')' if improved else ''} "
                   f"[{record['seconds']:.0f} s]", file=stream, flush=True)
+        return record
+
+    def eval_check(self) -> dict:
+        """The evaluation protocol (learn.evalcheck: `legs eval`'s episodes and decisions) on the
+        eval_check_designs and grid. Appends to RUN/evals.jsonl and TensorBoard (eval/...), and keeps the
+        checkpoint of the best check so far (the largest m_vx + m_wz summed over the legs, then the mean
+        cell score; among checks of the same legs and grid) as RUN/best.pt. Touches no training RNG."""
+        import tempfile
+
+        from curate.evaluate import load_policy
+
+        from .evalcheck import EvalCheck, check_pairs, eval_rank, run_eval_check
+        from .export import export_checkpoint
+
+        cfg = self.config
+        check = EvalCheck(cfg.eval_check_designs, cfg.eval_check_max_vx_cell, cfg.eval_check_max_wz_cell)
+        if self._eval_pairs is None or self._eval_pairs[0] != check:
+            self._eval_pairs = (check, check_pairs(check.designs))
+        pairs = self._eval_pairs[1]
+        # a batch of 32 episodes per leg, at most 128 (the cells do not depend on the batch)
+        batched = dataclasses.replace(check, num_envs=min(check.num_envs, 32 * len(pairs)))
+        state = self.state()
+        with tempfile.TemporaryDirectory() as tmp, torch.random.fork_rng(devices=[]):
+            export_checkpoint(state, tmp)
+            result = run_eval_check(load_policy(tmp), pairs, batched)
+        described = {k: v for k, v in dataclasses.asdict(check).items() if k != "num_envs"}
+        record = {"update": self.update, "global_step": self.global_step, "check": described, **result}
+        path = self.out_dir / EVALS_NAME
+        previous = [json.loads(ln) for ln in path.read_text().splitlines() if ln.strip()] if path.exists() else []
+        best = max((eval_rank(r) for r in previous if r["update"] < self.update and r["check"] == record["check"]),
+                   default=(-math.inf, -math.inf))
+        improved = eval_rank(record) > best
+        with open(path, "a") as fh:
+            fh.write(json.dumps(record) + "\n")
+        if improved:
+            save_checkpoint(self.out_dir / BEST_NAME, state)
+        if self.writer is not None:
+            for key in ("sum_m_vx", "sum_m_wz", "mean_score"):
+                self.writer.add_scalar(f"eval/{key}", record[key], self.global_step)
+        if self.console is not None:
+            errs = record["errors"]
+            said = ", ".join(f"({k}) {v['vx_error_mps']:.3f}" for k, v in errs.items() if v["vx_error_mps"] is not None)
+            print(f"eval check at update {self.update}: {record['designs']} legs, sum m_vx {record['sum_m_vx']:.1f}, "
+                  f"sum m_wz {record['sum_m_wz']:.1f}, mean cell score {record['mean_score']:.3f}; median v_x error "
+                  f"{said or '-'} m/s{' (best so far, kept as ' + BEST_NAME + ')' if improved else ''} "
+                  f"[{record['cells']} cells, {record['episodes']} episodes, {record['seconds']:.0f} s]",
+                  file=sys.stdout if self.console == "stdout" else self.console, flush=True)
         return record
 
     def _walk_check_legs(self):
@@ -433,6 +531,7 @@ class Trainer:
             "env_state": env_state,
             "obs": self.obs.detach().cpu(),
             "episode_return": self.episode_return.copy(),
+            "reward_normaliser": None if self.reward_norm is None else self.reward_norm.state_dict(),
             "environment": describe_env(self.env),
         }
 
@@ -449,6 +548,8 @@ class Trainer:
         self.update, self.global_step = int(ck["update"]), int(ck["global_step"])
         self.episodes, self.elapsed_s = int(ck["episodes"]), float(ck["elapsed_s"])
         self.episode_return = np.asarray(ck["episode_return"], dtype=float).copy()
+        if self.reward_norm is not None and ck.get("reward_normaliser") is not None:
+            self.reward_norm.load_state_dict(ck["reward_normaliser"])
         self.rng.bit_generator.state = ck["rng"]["numpy"]
         torch.set_rng_state(ck["rng"]["torch"])
         if "cuda" in ck["rng"] and torch.cuda.is_available():
@@ -468,7 +569,7 @@ class Trainer:
 
     def _trim_metrics(self) -> None:
         """Drop metric and walking-check lines written after the checkpoint a resumed run starts from."""
-        for name in (METRICS_NAME, WALKS_NAME):
+        for name in (METRICS_NAME, WALKS_NAME, EVALS_NAME):
             path = self.out_dir / name
             if not path.exists():
                 continue
