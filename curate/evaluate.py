@@ -39,6 +39,7 @@ import numpy as np
 
 from laminate.errors import InputError
 from laminate.fileio import atomic_write, ensure_writable_dir, read_journal
+from simulate.contract import Contract, OnnxPolicy
 
 from .cells import VX_STEP_MPS, WZ_STEP_RADPS, CellResult, write_cells
 from .sequential import Decision, SequentialTest, decide, tracking_threshold
@@ -148,7 +149,6 @@ def load_policy(source: str) -> Policy:
     import tempfile
 
     from learn.play import policy_folder
-    from learn.runner import load_contract
 
     src = str(source)
     path = Path(src)
@@ -158,8 +158,8 @@ def load_policy(source: str) -> Policy:
         raise InputError(f"POLICY: {src} is a folder without contract.json (not an exported policy or a run folder)")
     with tempfile.TemporaryDirectory() as tmp:
         folder = policy_folder(src, Path(tmp))
-        contract = load_contract(folder)
-        onnx_path = folder / contract["policy"]["onnx"]
+        contract = Contract.load(folder).require_task()
+        onnx_path = contract.onnx_path
         try:
             onnx = onnx_path.read_bytes()
         except OSError as e:
@@ -167,7 +167,7 @@ def load_policy(source: str) -> Policy:
     design = contract.get("design", {})
     if len(design.get("min", [])) != 5 or len(design.get("max", [])) != 5:
         raise InputError(f"POLICY: {src}: its contract has no design normalisation (design.min / design.max)")
-    return Policy(onnx=onnx, contract=contract, source=src)
+    return Policy(onnx=onnx, contract=dict(contract.document), source=src)
 
 
 def design_pairs(spec: str) -> list[tuple[tuple, tuple]]:
@@ -431,7 +431,6 @@ def evaluate_group(pairs: Sequence[tuple], policy: Policy, settings: EvalSetting
     (those from `done` excluded), handing them to `on_cells` as they are decided (and, if given,
     their per-episode values to `on_episodes` as `episode_entry` dicts)."""
     import mujoco
-    import onnxruntime as ort
 
     from simulate.designs import DesignSet
     from simulate.env import EnvConfig, EpisodePlan, LocomotionEnv
@@ -449,9 +448,7 @@ def evaluate_group(pairs: Sequence[tuple], policy: Policy, settings: EvalSetting
     env.steady_start_step = int(round(settings.steady_from_s / config.control_dt))
     masses = [float(mujoco.mj_getTotalmass(m)) for m in env.base_models]
     g = float(np.linalg.norm(env.base_models[0].opt.gravity))
-    opts = ort.SessionOptions()  # one thread: a row's action then does not depend on its place in the batch
-    opts.intra_op_num_threads = opts.inter_op_num_threads = 1
-    session = ort.InferenceSession(policy.onnx, opts, providers=["CPUExecutionProvider"])
+    session = OnnxPolicy(policy.onnx, threads=1)  # one thread: a row's action does not depend on its place
     n = config.num_envs
     running: list = [None] * n  # env row -> (design, cell, k) of its episode (None: idle filler)
     ended: list = [None] * n  # the same for the episode that just ended in that row
@@ -480,7 +477,7 @@ def evaluate_group(pairs: Sequence[tuple], policy: Policy, settings: EvalSetting
         obs, _ = env.reset(seed=settings.seed)
         while not sched.finished:
             ta = time.perf_counter()
-            actions = np.clip(session.run(["action"], {"obs": obs})[0], -1.0, 1.0)
+            actions = session(obs)
             tb = time.perf_counter()
             obs, _, terminated, _, info = env.step(actions)
             stats.policy_s += tb - ta

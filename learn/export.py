@@ -19,6 +19,7 @@ import torch
 
 from laminate.errors import InputError
 from laminate.fileio import atomic_write, ensure_writable_dir
+from simulate.contract import CONTRACT_NAME, Contract, OnnxPolicy
 
 from .checkpoint import load_checkpoint
 from .curriculum import curriculum_reach
@@ -26,11 +27,8 @@ from .networks import ActorCritic, DeterministicPolicy
 
 ONNX_NAME = "policy.onnx"
 TORCHSCRIPT_NAME = "policy.pt"
-CONTRACT_NAME = "contract.json"
 EXPORTED_FILES = (ONNX_NAME, TORCHSCRIPT_NAME, CONTRACT_NAME)
 PARITY_TOLERANCE = 1e-5
-CONTRACT_FORMAT = "legs-policy-contract"
-CONTRACT_VERSION = 1
 SHIPPED_DIR = Path(__file__).with_name("data")
 
 
@@ -80,105 +78,29 @@ def onnx_bytes(policy: DeterministicPolicy, obs_dim: int) -> bytes:
 def onnx_parity(policy: DeterministicPolicy, onnx_model: bytes, obs_dim: int, samples: int = 512,
                 seed: int = 0) -> float:
     """Max abs difference between ONNX Runtime and torch on random observations in [-3, 3]."""
-    import onnxruntime as ort
-
     obs = np.random.default_rng(seed).uniform(-3.0, 3.0, size=(samples, obs_dim)).astype(np.float32)
-    session = ort.InferenceSession(onnx_model, providers=["CPUExecutionProvider"])
-    got = session.run(["action"], {"obs": obs})[0]
+    got = OnnxPolicy(onnx_model)(obs)
     with torch.no_grad():
         want = policy(torch.from_numpy(obs)).numpy()
     return float(np.abs(got - want).max())
 
 
-def quadruped_sources() -> tuple[dict, dict]:
-    """Where each observation block comes from and where each action goes, by MJCF name.
-
-    Names are simulate.layout's: servo joints and position actuators `fl_hip ... rr_knee`,
-    sensors `<joint>_pos` (jointpos), `<joint>_vel` (jointvel), `body_gyro` (gyro at site imu),
-    `body_quat` (framequat of site imu relative to the floor geom).
-    """
-    from simulate.layout import ACTUATOR_NAMES, IMU_SITE, JOINT_NAMES
-
-    knee = [1.0 if j.endswith("_knee") else 0.0 for j in JOINT_NAMES]
-    sources = {
-        "command": {"kind": "input", "entries": ["v_x command (m/s), body frame", "w_z command (rad/s)"]},
-        "joint_pos": {"kind": "sensor", "mjcf": "jointpos", "sensors": [f"{j}_pos" for j in JOINT_NAMES],
-                      "joints": list(JOINT_NAMES),
-                      "per_env_offset": "q_offset = offset_factor * design[offset_field]: 0 for hips, "
-                                        "input_range/2 for knees",
-                      "offset_field": "input_range", "offset_factor": [0.5 * k for k in knee]},
-        "joint_vel": {"kind": "sensor", "mjcf": "jointvel", "sensors": [f"{j}_vel" for j in JOINT_NAMES],
-                      "joints": list(JOINT_NAMES)},
-        "gravity": {"kind": "derived", "mjcf": "framequat", "sensors": ["body_quat"], "site": IMU_SITE,
-                    "formula": "R(q)^T (g / |g|), q = body_quat (w, x, y, z) relative to the floor, "
-                               "g = the model's opt.gravity"},
-        "angular_velocity": {"kind": "sensor", "mjcf": "gyro", "sensors": ["body_gyro"], "site": IMU_SITE},
-        "last_action": {"kind": "policy", "formula": "the previous policy output a (8), zeros at the start"},
-        "design": {"kind": "design", "formula": "the leg's design values in design.names order (SI), "
-                                                "normalised by this term's offset and scale"},
-    }
-    action = {"actuators": list(ACTUATOR_NAMES), "joints": list(JOINT_NAMES), "mjcf": "position actuators: "
-              "ctrl = desired joint angle (rad)", "offset_field": "input_range",
-              "offset_factor": [0.5 * k for k in knee]}
-    return sources, action
-
-
-def sensor_latency(env: dict, config: dict) -> dict:
-    """How the sensed observation terms were delayed in training, and the delay a simulator should
-    apply when it runs the policy (the middle of the trained range; the robot's bus adds its own)."""
-    latency = env.get("latency")
-    if latency is None:  # checkpoints written before the environment described its latency
-        try:
-            from simulate.env import SENSOR_FRAME, EnvConfig
-        except ImportError:
-            return {"sensor_latency_s": 0.0, "terms": [], "note": "unknown: the training latency was not recorded"}
-        cfg = EnvConfig().with_overrides((config or {}).get("env", {})).latency
-        latency = {"range_s": list(cfg.range_s), "jitter_s": cfg.jitter_s, "frame_dt_s": cfg.frame_dt_s,
-                   "terms": [name for name, _ in SENSOR_FRAME]}
-    lo, hi = latency["range_s"]
-    return {"trained_range_s": [float(lo), float(hi)], "jitter_s": float(latency["jitter_s"]),
-            "frame_dt_s": float(latency["frame_dt_s"]), "terms": list(latency["terms"]),
-            "sensor_latency_s": 0.5 * (float(lo) + float(hi)),
-            "note": "training delayed these terms by a latency drawn per episode from trained_range_s, "
-                    "linearly interpolated between frames; the robot feeds its newest readings (its bus "
-                    "delays them), a simulator should delay them by sensor_latency_s (learn.runner does)"}
-
-
 def build_contract(ck: dict) -> dict:
-    """contract.json: the environment's description (observation, action, design, rate) plus the files."""
+    """contract.json: the training environment's description (observation, action, design, rates and
+    latency, as the checkpoint saved it; simulate.contract.Contract.from_env) plus the files."""
     env = dict(ck.get("environment") or {})
     if not env:
         raise InputError("export: the checkpoint has no environment description; re-save it with this version")
-    contract = {
-        "format": CONTRACT_FORMAT,
-        "version": CONTRACT_VERSION,
-        "policy": {
-            "onnx": ONNX_NAME, "torchscript": TORCHSCRIPT_NAME,
-            "input": {"name": "obs", "shape": ["batch", ck["obs_dim"]], "dtype": "float32"},
-            "output": {"name": "action", "shape": ["batch", ck["act_dim"]], "dtype": "float32",
-                       "range": [-1.0, 1.0]},
-            "deterministic": "the actor's mean, clipped to [-1, 1]",
-        },
-        **env,
-        "latency": sensor_latency(env, ck["config"]),
-        "training": {"update": ck["update"], "global_step": ck["global_step"], "episodes": ck["episodes"],
-                     "elapsed_s": ck["elapsed_s"], "config": ck["config"]},
-    }
+    policy = {"onnx": ONNX_NAME, "torchscript": TORCHSCRIPT_NAME,
+              "input": {"name": "obs", "shape": ["batch", ck["obs_dim"]], "dtype": "float32"},
+              "output": {"name": "action", "shape": ["batch", ck["act_dim"]], "dtype": "float32",
+                         "range": [-1.0, 1.0]},
+              "deterministic": "the actor's mean, clipped to [-1, 1]"}
+    training = {"update": ck["update"], "global_step": ck["global_step"], "episodes": ck["episodes"],
+                "elapsed_s": ck["elapsed_s"], "config": ck["config"]}
     if "curriculum" in ck:  # how far the commands trained on reached at this update
-        contract["training"]["curriculum"] = curriculum_reach(ck["curriculum"])
-    if env.get("task") == "quadruped locomotion":
-        sources, action = quadruped_sources()
-        contract["sources"] = sources
-        contract["action"] = {**contract["action"], **action}
-        contract["physics"] = {"timestep_s": env.get("physics_dt_s"),
-                               "substeps": int(round(1.0 / (env["control_rate_hz"] * env["physics_dt_s"]))),
-                               "model": "the MJCF of `legs sim export` for the design (same names)"}
-        from simulate.observation import quadruped_conventions
-        contract["conventions"] = quadruped_conventions()
-        contract["usage"] = ("obs = clip((x - offset - per_env_offset) * scale, -clip, clip) per observation term in "
-                             "order; action = policy(obs) in [-1, 1]; ctrl[actuator] = action.scale * a + q_offset; "
-                             "then physics.substeps MuJoCo steps; repeat at control_rate_hz")
-    return contract
+        training["curriculum"] = curriculum_reach(ck["curriculum"])
+    return dict(Contract.from_env(env, policy=policy, training=training).document)
 
 
 def export_checkpoint(checkpoint, out_dir: str | Path) -> dict:
@@ -223,21 +145,12 @@ class ExportedPolicy:
     """An exported policy folder run with ONNX Runtime: `act(obs (B, D)) -> actions (B, A)`."""
 
     def __init__(self, folder: str | Path):
-        import onnxruntime as ort
-
-        folder = Path(folder)
-        try:
-            self.contract = json.loads((folder / CONTRACT_NAME).read_text())
-        except (OSError, json.JSONDecodeError) as e:
-            raise InputError(f"policy: {folder / CONTRACT_NAME} is not readable ({e})") from None
-        if self.contract.get("format") != CONTRACT_FORMAT:
-            raise InputError(f"policy: {folder / CONTRACT_NAME} is not a legs policy contract")
-        self.session = ort.InferenceSession(str(folder / self.contract["policy"]["onnx"]),
-                                            providers=["CPUExecutionProvider"])
+        self.contract = Contract.load(folder)
+        self.policy = self.contract.policy()
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        return self.session.run(["action"], {"obs": np.asarray(obs, dtype=np.float32).reshape(-1, self.obs_dim)})[0]
+        return self.policy(obs)
 
     @property
     def obs_dim(self) -> int:
-        return int(self.contract["policy"]["input"]["shape"][1])
+        return self.contract.obs_dim

@@ -162,7 +162,7 @@ def _record(model, folder, design, command, duration_s, path: Path, camera_kind:
 
 
 def _substeps(folder, model) -> int:
-    from .runner import load_contract
+    from simulate.contract import load_contract
 
     return int(round(1.0 / (load_contract(folder)["control_rate_hz"] * model.opt.timestep)))
 
@@ -201,6 +201,6 @@ def _view(model, folder, design, command, duration_s) -> dict:
 
 
 def load_rate(folder) -> float:
-    from .runner import load_contract
+    from simulate.contract import load_contract
 
     return float(load_contract(folder)["control_rate_hz"])

@@ -10,38 +10,14 @@ middle of the latency range the policy was trained with), as the robot's servo b
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
-CONTRACT_NAME = "contract.json"
+from simulate.contract import CONTRACT_NAME, SensorFrame, load_contract, quat_rotate_inverse
+from simulate.observation import ContractObservation
 
-
-def quat_rotate_inverse(quat_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """R(q)^T v: a world vector expressed in the frame of orientation q (w, x, y, z)."""
-    w, x, y, z = np.asarray(quat_wxyz, dtype=float) / np.linalg.norm(quat_wxyz)
-    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                  [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                  [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-    return r.T @ np.asarray(v, dtype=float)
-
-
-try:
-    from laminate.errors import InputError
-except ImportError:  # pragma: no cover - the runner also works outside this package
-    InputError = ValueError
-
-
-def load_contract(folder: str | Path) -> dict:
-    path = Path(folder) / CONTRACT_NAME
-    try:
-        contract = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise InputError(f"policy: {path} is not readable ({e})") from None
-    if contract.get("format") != "legs-policy-contract" or "sources" not in contract:
-        raise InputError(f"policy: {path} is not a quadruped policy contract")
-    return contract
+__all__ = ["CONTRACT_NAME", "ContractPolicyRunner", "load_contract", "quat_rotate_inverse", "walk"]
 
 
 class ContractPolicyRunner:
@@ -54,12 +30,10 @@ class ContractPolicyRunner:
 
     def __init__(self, model, folder: str | Path, design, sensor_latency_s: float | None = None):
         import mujoco
-        import onnxruntime as ort
 
         self.mujoco, self.model = mujoco, model
-        folder = Path(folder)
-        self.contract = c = load_contract(folder)
-        self.session = ort.InferenceSession(str(folder / c["policy"]["onnx"]), providers=["CPUExecutionProvider"])
+        self.contract = c = load_contract(folder).require_task()
+        self.policy = c.policy()
         self.design = np.asarray(design, dtype=float)
         src = c["sources"]
 
@@ -73,32 +47,25 @@ class ContractPolicyRunner:
         self._joint_vel = np.concatenate([sensor_slice(n) for n in src["joint_vel"]["sensors"]])
         self._gyro = sensor_slice(src["angular_velocity"]["sensors"][0])
         self._quat = sensor_slice(src["gravity"]["sensors"][0])
-        acts = c["action"]["actuators"]
+        acts = c.action_map.actuators
         self._actuators = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in acts])
         if (self._actuators < 0).any():
             raise ValueError(f"the model lacks actuators {[a for a, i in zip(acts, self._actuators) if i < 0]}")
-        design_index = {name: i for i, name in enumerate(c["design"]["names"])}
-        self.input_range_rad = float(self.design[design_index[src["joint_pos"]["offset_field"]]])
-        self.q_offset = np.array(src["joint_pos"]["offset_factor"], dtype=float) * self.input_range_rad
-        self.action_scale = float(c["action"]["scale"])
-        self.substeps = int(round(1.0 / (c["control_rate_hz"] * model.opt.timestep)))
-        terms = c["observation"]["terms"]
-        self._scale = np.concatenate([np.asarray(t["scale"], float) for t in terms])
-        self._offset = np.concatenate([np.asarray(t["offset"], float) for t in terms])
-        self._order = [t["name"] for t in terms]
-        self._sizes = [t["size"] for t in terms]
-        self._per_env = [t.get("per_env_offset") for t in terms]
-        self.clip = float(c["observation"]["clip"])
-        self.last_action = np.zeros(len(acts))
-        latency = c.get("latency", {})
-        self.sensor_latency_s = float(latency.get("sensor_latency_s", 0.0) if sensor_latency_s is None
-                                      else sensor_latency_s)
-        if not (np.isfinite(self.sensor_latency_s) and 0.0 <= self.sensor_latency_s <= 1.0):
-            raise InputError(f"sensor_latency_s: must be in [0, 1] s, got {self.sensor_latency_s}")
-        self._frame_dt = float(latency.get("frame_dt_s", 1.0 / c["control_rate_hz"]))
-        self._frames = np.zeros((int(np.ceil(self.sensor_latency_s / self._frame_dt - 1e-9)) + 2, 22))
-        self._head = 0
+        self.q_offset = c.q_offset(self.design)
+        self.action_scale = c.action_map.scale
+        self.substeps = int(round(1.0 / (c.control_rate_hz * model.opt.timestep)))
+        self._observation = ContractObservation(c, self.design)
+        self._delay = c.delay_line(sensor_latency_s)
+        self.sensor_latency_s = self._delay.delay_s
         self.last_observation = None  # the (1, D) input of the latest step
+
+    @property
+    def last_action(self) -> np.ndarray:
+        return self._observation.last_action[0]
+
+    @last_action.setter
+    def last_action(self, action) -> None:
+        self._observation.last_action = np.asarray(action, dtype=float).reshape(1, -1)
 
     def reset(self, data, keyframe: str = "home") -> None:
         """Start standing in the model's home keyframe, at rest, with no previous action."""
@@ -106,59 +73,36 @@ class ContractPolicyRunner:
         key = m.mj_name2id(self.model, m.mjtObj.mjOBJ_KEY, keyframe)
         m.mj_resetDataKeyframe(self.model, data, key) if key >= 0 else m.mj_resetData(self.model, data)
         m.mj_forward(self.model, data)
-        self.last_action[:] = 0.0
-        self._frames[:] = self.sense(data)  # at rest: the delayed history is the start pose
-        self._head = 0
+        self.last_action = np.zeros(len(self._actuators))
+        self._delay.reset(self.sense(data))  # at rest: the delayed history is the start pose
 
     def sense(self, data) -> np.ndarray:
         """This instant's sensed frame (22): joint angles, joint velocities, gravity in body frame, gyro."""
         s = data.sensordata
         g = np.asarray(self.model.opt.gravity, dtype=float)
-        return np.concatenate([s[self._joint_pos], s[self._joint_vel],
-                               quat_rotate_inverse(s[self._quat], g / np.linalg.norm(g)), s[self._gyro]])
+        return SensorFrame(s[self._joint_pos], s[self._joint_vel],
+                           quat_rotate_inverse(s[self._quat], g / np.linalg.norm(g)), s[self._gyro]).to_array()
 
     def delayed(self, data) -> np.ndarray:
         """Push this instant's frame, return the frame sensor_latency_s ago (linear between frames)."""
-        self._head = (self._head + 1) % len(self._frames)
-        self._frames[self._head] = self.sense(data)
-        d = self.sensor_latency_s / self._frame_dt
-        k = min(int(np.floor(d)), len(self._frames) - 2)
-        frac = d - k
-        newer, older = self._frames[(self._head - k) % len(self._frames)], self._frames[(self._head - k - 1) % len(self._frames)]
-        return (1.0 - frac) * newer + frac * older
+        return self._delay(self.sense(data))
 
     def observation(self, data, command, sensed: np.ndarray | None = None) -> np.ndarray:
         """The policy input (1, D) from a sensed frame (default: the model's sensors now), the command
         [v_x, w_z] and the last action."""
-        f = self.sense(data) if sensed is None else np.asarray(sensed, dtype=float)
-        parts = {
-            "command": np.asarray(command, dtype=float),
-            "joint_pos": f[0:8],
-            "joint_vel": f[8:16],
-            "gravity": f[16:19],
-            "angular_velocity": f[19:22],
-            "last_action": self.last_action,
-            "design": self.design,
-        }
-        raw = []
-        for name, per_env in zip(self._order, self._per_env):
-            v = np.array(parts[name], dtype=float)
-            if per_env == "q_offset":
-                v = v - self.q_offset
-            raw.append(v)
-        obs = np.clip((np.concatenate(raw) - self._offset) * self._scale, -self.clip, self.clip)
-        return obs.astype(np.float32)[None, :]
+        f = SensorFrame.from_array(self.sense(data) if sensed is None else sensed)
+        return self._observation.build(command, f.joint_pos, f.joint_vel, f.gravity, f.angular_velocity)
 
     def act(self, data, command, sensed: np.ndarray | None = None) -> np.ndarray:
         """The policy's action (8) for this observation; the input is kept as `last_observation`."""
         self.last_observation = self.observation(data, command, sensed)
-        return np.clip(self.session.run(["action"], {"obs": self.last_observation})[0][0], -1.0, 1.0)
+        return self.policy(self.last_observation)[0]
 
     def step(self, data, command) -> np.ndarray:
         """One policy step: sense (delayed), act, set joint targets 0.5·a + q_offset, run `substeps`
         physics steps, bring the sensors up to the new state."""
         action = self.act(data, command, self.delayed(data))
-        data.ctrl[self._actuators] = self.action_scale * action + self.q_offset
+        data.ctrl[self._actuators] = self.contract.action_map.targets(action, self.q_offset)
         self.last_action = action.astype(float)
         for _ in range(self.substeps):
             self.mujoco.mj_step(self.model, data)

@@ -202,7 +202,7 @@ def register(sub) -> None:
 
 def cmd_walk(args) -> int:
     from .play import policy_folder
-    from .runner import load_contract
+    from simulate.contract import load_contract
 
     check = WalkCheck(args.speed, args.duration, args.tolerance, args.latency)
     if args.require < 0:

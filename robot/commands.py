@@ -185,7 +185,7 @@ def cmd_calibrate(args) -> int:
 def cmd_run(args) -> int:
     from .bus import BusError, ServoSetup
     from .log import TickLog
-    from .loop import OnnxPolicy, load_contract, policy_folder, run
+    from .loop import load_contract, policy_folder, run
     from .teleop import FixedCommand, Keyboard, interactive, teleop_source
 
     design = _design(args)
@@ -196,7 +196,7 @@ def cmd_run(args) -> int:
     config = run_config(args, contract, args.duration)
     delay = config.sensor_delay_s
     setup = ServoSetup(knee_range_rad=design[2], watchdog_s=args.watchdog)
-    policy = OnnxPolicy(folder, contract)
+    policy = contract.policy(threads=1)
     bus = _open_bus(args, fast=not args.no_fast_sync_read)
     stop_flag: list = []
     handlers = {s: signal.signal(s, lambda n, _f: stop_flag.append(signal.Signals(n).name))

@@ -16,7 +16,6 @@ torque off and is logged with its reason.
 from __future__ import annotations
 
 import importlib.util
-import json
 import math
 import time
 from dataclasses import dataclass, field
@@ -25,12 +24,13 @@ from pathlib import Path
 import numpy as np
 
 from laminate.errors import InputError
+from simulate.contract import CONTRACT_NAME, QUADRUPED_TASK, Contract, DelayLine
 
 from .bus import Bus, BusError, ServoSetup
 from .log import TickLog
 from .safety import SafetyConfig, action_fault, clamp_goals, observation_fault, reading_fault, soft_start_goal
 
-CONTRACT_NAME = "contract.json"
+__all__ = ["CONTRACT_NAME", "DelayLine", "RunConfig", "Stop", "load_contract", "policy_folder", "run"]
 
 
 def policy_folder(source: str) -> Path:
@@ -47,35 +47,9 @@ def policy_folder(source: str) -> Path:
     return folder
 
 
-def load_contract(folder: Path) -> dict:
-    try:
-        contract = json.loads((folder / CONTRACT_NAME).read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise InputError(f"--policy: {folder / CONTRACT_NAME} is not readable ({e})") from None
-    if contract.get("format") != "legs-policy-contract" or contract.get("task") != "quadruped locomotion":
-        raise InputError(f"--policy: {folder / CONTRACT_NAME} is not a quadruped policy contract")
-    return contract
-
-
-class OnnxPolicy:
-    """The exported network on ONNX Runtime (one thread: the loop's latency matters, not throughput)."""
-
-    def __init__(self, folder: Path, contract: dict):
-        import onnxruntime as ort
-
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = 1
-        opts.inter_op_num_threads = 1
-        path = folder / contract["policy"]["onnx"]
-        try:
-            self.session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
-        except Exception as e:  # onnxruntime raises its own types for missing or broken files
-            raise InputError(f"--policy: cannot load {path} ({type(e).__name__})") from None
-        self.input = contract["policy"]["input"]["name"]
-        self.output = contract["policy"]["output"]["name"]
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        return self.session.run([self.output], {self.input: obs.astype(np.float32)})[0][0]
+def load_contract(folder: Path) -> Contract:
+    """The folder's checked contract (simulate.contract), which must be the quadruped's."""
+    return Contract.load(folder).require_task(QUADRUPED_TASK)
 
 
 @dataclass(frozen=True)
@@ -98,26 +72,6 @@ class RunConfig:
 class Stop:
     reason: str
     kind: str  # done | signal | estop | fault
-
-
-class DelayLine:
-    """Sensed frames delayed by a fixed time, linear between ticks (the contract's latency buffer rule:
-    before it has history every slot holds the first frame)."""
-
-    def __init__(self, delay_s: float, period_s: float):
-        self.d = delay_s / period_s
-        self.frames: list[np.ndarray] = []
-        self.size = int(math.ceil(self.d)) + 2
-
-    def __call__(self, frame: np.ndarray) -> np.ndarray:
-        if self.d == 0:
-            return frame
-        if not self.frames:
-            self.frames = [frame] * self.size
-        self.frames = self.frames[1:] + [frame]
-        k = int(math.floor(self.d))
-        frac = self.d - k
-        return (1 - frac) * self.frames[-1 - k] + frac * self.frames[-2 - k]
 
 
 def run(bus: Bus, policy, contract: dict, design, source, log: TickLog, config: RunConfig,
@@ -215,7 +169,7 @@ def run(bus: Bus, policy, contract: dict, design, source, log: TickLog, config: 
             infer_s, action = None, None
             if in_policy:
                 ti = time.perf_counter()
-                action = np.clip(policy(obs), -1.0, 1.0)
+                action = policy(obs)[0]  # clipped to [-1, 1]
                 infer_s = time.perf_counter() - ti
                 fault = action_fault(action)
                 if fault:

@@ -74,7 +74,7 @@ def cmd_trials(args) -> int:
     from .bus import BusError, ServoSetup
     from .commands import _design, _open_bus, run_config
     from .log import TickLog
-    from .loop import OnnxPolicy, load_contract, policy_folder, run
+    from .loop import load_contract, policy_folder, run
     from .teleop import FixedCommand, Keyboard, interactive
     from .trials import TrialPlan, frange, open_session, prompt_pause, run_session, timed_pause
 
@@ -90,7 +90,7 @@ def cmd_trials(args) -> int:
     delay = config.sensor_delay_s
     setup = ServoSetup(knee_range_rad=design[2], watchdog_s=args.watchdog)
     manifest = open_session(args.out, design, str(folder), plan, args.mass_kg, args.label)
-    policy = OnnxPolicy(folder, contract)
+    policy = contract.policy(threads=1)
     bus = _open_bus(args)
     labels = [lab for t in contract["observation"]["terms"] for lab in t["labels"]]
 

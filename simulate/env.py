@@ -35,6 +35,7 @@ from mujoco import rollout as mj_rollout
 from laminate.errors import InputError
 
 from . import rewards as R
+from .contract import SENSOR_FRAME
 from .designs import DesignSet
 from .keyed_random import KeyedDraws, stream_key
 from .latency import LatencyBuffer, LatencyConfig
@@ -49,7 +50,6 @@ _UP = np.array([0.0, 0.0, 1.0])
 _STATE_ARRAYS = ("_state", "_warmstart", "_hip_hist", "_hip_sum", "_hip_count", "design_ids", "commands", "cells",
                  "step_count", "_episode_limit", "_q_offset", "_input_range", "_design_vec", "_gdir",
                  "_last_action", "_expected_time")
-SENSOR_FRAME = (("joint_pos", 8), ("joint_vel", 8), ("gravity", 3), ("angular_velocity", 3))
 EPISODE_FIELDS = ("env_ids", "design_ids", "cells", "commands", "mean_tracking_reward", "length", "terminated",
                   "mean_power_w", "mean_body_velocity", "reward_terms")
 

@@ -14,6 +14,7 @@ import numpy as np
 
 from laminate.errors import InputError
 
+from .contract import interpolate_frames
 from .randomisation import _number, _range
 
 
@@ -73,9 +74,5 @@ class LatencyBuffer:
 
     def read(self, delay_s: np.ndarray) -> np.ndarray:
         """Frames (N, width) interpolated at t − delay_s; delays beyond the buffer saturate."""
-        d = np.clip(np.asarray(delay_s, dtype=float) / self.config.frame_dt_s, 0.0, self.frames - 1.0)
-        k = np.minimum(np.floor(d).astype(np.intp), self.frames - 2)
-        frac = (d - k)[:, None]
-        i0 = (self.head - k) % self.frames
-        i1 = (i0 - 1) % self.frames
-        return (1.0 - frac) * self.buffer[self._rows, i0] + frac * self.buffer[self._rows, i1]
+        return interpolate_frames(self.buffer, self._rows, self.head,
+                                  np.asarray(delay_s, dtype=float) / self.config.frame_dt_s)

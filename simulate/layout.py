@@ -60,6 +60,35 @@ def sensor_names() -> tuple[str, ...]:
             + tuple(f"{leg}_foot_contact" for leg in LEG_NAMES) + ("floor_contacts", "robot_contacts"))
 
 
+def contract_sources() -> tuple[dict, dict]:
+    """Where each observation term of the policy contract comes from and where each action goes, by the
+    MJCF names this module gives the compiled robot: sensors `<joint>_pos` (jointpos), `<joint>_vel`
+    (jointvel), `body_gyro` (gyro at site imu), `body_quat` (framequat of site imu relative to the
+    floor); position actuators named as the joints."""
+    knee = [1.0 if j.endswith("_knee") else 0.0 for j in JOINT_NAMES]
+    sources = {
+        "command": {"kind": "input", "entries": ["v_x command (m/s), body frame", "w_z command (rad/s)"]},
+        "joint_pos": {"kind": "sensor", "mjcf": "jointpos", "sensors": [f"{j}_pos" for j in JOINT_NAMES],
+                      "joints": list(JOINT_NAMES),
+                      "per_env_offset": "q_offset = offset_factor * design[offset_field]: 0 for hips, "
+                                        "input_range/2 for knees",
+                      "offset_field": "input_range", "offset_factor": [0.5 * k for k in knee]},
+        "joint_vel": {"kind": "sensor", "mjcf": "jointvel", "sensors": [f"{j}_vel" for j in JOINT_NAMES],
+                      "joints": list(JOINT_NAMES)},
+        "gravity": {"kind": "derived", "mjcf": "framequat", "sensors": ["body_quat"], "site": IMU_SITE,
+                    "formula": "R(q)^T (g / |g|), q = body_quat (w, x, y, z) relative to the floor, "
+                               "g = the model's opt.gravity"},
+        "angular_velocity": {"kind": "sensor", "mjcf": "gyro", "sensors": ["body_gyro"], "site": IMU_SITE},
+        "last_action": {"kind": "policy", "formula": "the previous policy output a (8), zeros at the start"},
+        "design": {"kind": "design", "formula": "the leg's design values in design.names order (SI), "
+                                                "normalised by this term's offset and scale"},
+    }
+    action = {"actuators": list(ACTUATOR_NAMES), "joints": list(JOINT_NAMES), "mjcf": "position actuators: "
+              "ctrl = desired joint angle (rad)", "offset_field": "input_range",
+              "offset_factor": [0.5 * k for k in knee]}
+    return sources, action
+
+
 def _id(model, objtype, name: str) -> int:
     i = mujoco.mj_name2id(model, objtype, name)
     if i < 0:
@@ -202,4 +231,5 @@ def knee_upper_rad(models) -> np.ndarray:
 
 
 __all__ = ["RobotLayout", "LEG_NAMES", "JOINT_NAMES", "ACTUATOR_NAMES", "FOOT_NAMES", "ROOT_JOINT", "BODY_NAME",
-           "FLOOR_NAME", "IMU_SITE", "HOME_KEY", "sensor_names", "foot_name", "knee_upper_rad", "size_signature"]
+           "FLOOR_NAME", "IMU_SITE", "HOME_KEY", "sensor_names", "contract_sources", "foot_name", "knee_upper_rad",
+           "size_signature"]

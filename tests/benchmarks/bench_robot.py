@@ -31,10 +31,10 @@ def legs(*args, **kw):
 
 
 def inference_alone(n: int) -> dict:
-    from robot.loop import OnnxPolicy, load_contract, policy_folder
+    from robot.loop import load_contract, policy_folder
 
     folder = policy_folder("shipped")
-    policy = OnnxPolicy(folder, load_contract(folder))
+    policy = load_contract(folder).policy(threads=1)
     obs = np.random.default_rng(0).uniform(-1, 1, (1, 37)).astype(np.float32)
     for _ in range(50):
         policy(obs)
