@@ -47,9 +47,9 @@ from shapely.geometry.base import BaseGeometry
 
 from .errors import InputError
 from .layers import Laminate
-from .mass import FEMUR_PLATE_Z_M, Slab
 from .leg import stack_mismatch
 from .materials import ADHESIVE, Layer, LayerStack
+from .slab import FEMUR_PLATE_Z_M, Slab
 
 STIFFENER_BOND = "adhesive_stiffener"
 RIGID, CORE, FLEX_THIN, FLEX_THICK = "rigid", "core", "flex_thin", "flex_thick"
