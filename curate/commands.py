@@ -23,6 +23,9 @@ def _cell_arguments(p) -> None:
 
 # --- legs eval (evaluation of every design: curate/evaluate.py) -------------------------------
 
+# library fields (curate.evaluate) whose flag has another name; laminate.cli reports errors with the flag
+EVAL_FIELDS = {"num_envs": "envs", "cot_rel_error": "cot_error", "ray_address": "ray"}
+
 def _register_eval(sub) -> None:
     p = sub.add_parser(
         "eval", help="evaluate a policy on every design: feasible command cells, score, COT",
@@ -55,10 +58,10 @@ def _register_eval(sub) -> None:
     p.add_argument("--record-episodes", action="store_true",
                    help="also write DIR/eval_episodes.jsonl, every decided cell's per-episode values")
     p.add_argument("--seed", type=int, default=0, help="seed of every episode (with design, cell, episode index; default 0)")
-    p.set_defaults(func=_run_eval)
+    p.set_defaults(func=cmd_eval, _fields=EVAL_FIELDS)
 
 
-def _run_eval(args) -> int:
+def cmd_eval(args) -> int:
     import json
 
     from curate.evaluate import EvalSettings, design_pairs, evaluate, format_summary, load_policy
@@ -108,10 +111,10 @@ def _register_curate(sub) -> None:
                         "drawings, cut files and models (default: the shipped space's, else solved)")
     p.add_argument("--json", action="store_true", help="print the run's summary as JSON on the last line")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
-    p.set_defaults(func=_run_curate)
+    p.set_defaults(func=cmd_curate)
 
 
-def _run_curate(args) -> int:
+def cmd_curate(args) -> int:
     import json
     import sys
 
@@ -157,10 +160,10 @@ def _register_pipeline(sub) -> None:
     p.add_argument("--resume", action="store_true", help="continue a killed run's evaluation")
     p.add_argument("--seed", type=int, default=0, help="seed of every episode (with design, cell, episode index; default 0)")
     p.add_argument("--no-fab", action="store_true", help="skip the fabrication files and MJCF of the selected designs")
-    p.set_defaults(func=_run_pipeline)
+    p.set_defaults(func=cmd_pipeline, _fields=EVAL_FIELDS)
 
 
-def _run_pipeline(args) -> int:
+def cmd_pipeline(args) -> int:
     from .pipeline import DEFAULT_DESIGNS, PipelineOptions, run_pipeline
 
     opts = PipelineOptions(designs=args.designs or DEFAULT_DESIGNS, policy=args.policy, full=args.full,

@@ -54,12 +54,12 @@ class CellJournal:
         self.path = path
         self.cells: list[CellResult] = []
         if path.exists() and not resume:
-            raise InputError(f"--out: {path.parent} already holds an evaluation ({path.name}); add --resume to "
+            raise InputError(f"out: {path.parent} already holds an evaluation ({path.name}); add --resume to "
                              "continue it or pick a new folder")
         entries, good = read_journal(path)
         if entries and entries[0].get("kind") == "header":
             if entries[0]["settings"] != json.loads(json.dumps(header)):
-                raise InputError(f"--resume: {path.parent} was evaluated with other settings, policy or designs "
+                raise InputError(f"resume: {path.parent} was evaluated with other settings, policy or designs "
                                  f"({path.name}); use the same ones or pick a new folder")
             self.cells = [_cell_from_json(c) for e in entries[1:]  # "cell": one per line, as journals once were
                           for c in (e["cells"] if e.get("kind") == "cells" else [e] if e.get("kind") == "cell" else [])]

@@ -40,13 +40,13 @@ def _run_spread(pairs, policy, settings, done, journal, workers, ray_address, pr
         try:
             import ray
         except ImportError:
-            raise InputError("--ray: Ray is not installed (pip install ray)") from None
+            raise InputError("ray_address: Ray is not installed (pip install ray)") from None
         if not ray.is_initialized():
             kw = {"include_dashboard": False, "log_to_driver": False}
             try:
                 ray.init(**kw) if ray_address in ("local", "") else ray.init(address=ray_address, **kw)
             except (ConnectionError, ValueError, RuntimeError) as e:
-                raise InputError(f"--ray: cannot connect to {ray_address!r} ({str(e).splitlines()[0]})") from None
+                raise InputError(f"ray_address: cannot connect to {ray_address!r} ({str(e).splitlines()[0]})") from None
         workers = max(workers, int(ray.cluster_resources().get("CPU", 1)))
     groups_n = min(len(pairs), workers * 4)
     threads = 1 if ray_address is not None else max(1, cpu // workers)

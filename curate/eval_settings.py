@@ -58,21 +58,21 @@ class EvalSettings:
     cot_rel_error: float = 0.01  # early stopping: kept moving cells run on until m_COT's standard error is this share of it
 
     def __post_init__(self):
-        object.__setattr__(self, "vx_cells", _cell_range("--vx-cells", self.vx_cells))
-        object.__setattr__(self, "wz_cells", _cell_range("--wz-cells", self.wz_cells))
+        object.__setattr__(self, "vx_cells", _cell_range("vx_cells", self.vx_cells))
+        object.__setattr__(self, "wz_cells", _cell_range("wz_cells", self.wz_cells))
         for name, lo, hi in (("episodes", 1, 100), ("min_episodes", 1, 100), ("max_episodes", 1, 100),
                              ("num_envs", 1, 100000), ("chunk", 1, 100)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
-                raise InputError(f"--{name.replace('_', '-')}: expected a whole number in {lo}..{hi}, got {v!r}")
+                raise InputError(f"{name}: expected a whole number in {lo}..{hi}, got {v!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
-            raise InputError(f"--seed: expected a whole number >= 0, got {self.seed!r}")
+            raise InputError(f"seed: expected a whole number >= 0, got {self.seed!r}")
         if not (isinstance(self.agree_z, (int, float)) and 0.0 <= self.agree_z <= 10.0):
-            raise InputError(f"--agree-z: expected a number in [0, 10] (0 = off), got {self.agree_z!r}")
+            raise InputError(f"agree_z: expected a number in [0, 10] (0 = off), got {self.agree_z!r}")
         if not (isinstance(self.alpha, (int, float)) and 0.0 < self.alpha < 0.5):
-            raise InputError(f"--alpha: expected a number in (0, 0.5), got {self.alpha!r}")
+            raise InputError(f"alpha: expected a number in (0, 0.5), got {self.alpha!r}")
         if not (isinstance(self.cot_rel_error, (int, float)) and 0.0 <= self.cot_rel_error < 1.0):
-            raise InputError(f"--cot-error: expected a number in [0, 1), got {self.cot_rel_error!r}")
+            raise InputError(f"cot_rel_error: expected a number in [0, 1), got {self.cot_rel_error!r}")
         if not (0.0 < self.steady_from_s < self.episode_s):
             raise InputError(f"steady_from_s: must lie in (0, episode_s = {self.episode_s:g}), got {self.steady_from_s!r}")
 
@@ -144,7 +144,7 @@ def design_pairs(spec: str) -> list[tuple[tuple, tuple]]:
     from simulate.designs import DesignSet
 
     if not str(spec).strip():
-        raise InputError("--designs: empty; expected 'space', 'space:N' or a designs CSV")
+        raise InputError("designs: empty; expected 'space', 'space:N' or a designs CSV")
     ds = DesignSet.from_spec(spec)
     pairs = [(tuple(float(x) for x in leg.design.as_array()), tuple(float(x) for x in leg.shape.as_array()))
              for leg in ds.legs]

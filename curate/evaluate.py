@@ -87,9 +87,9 @@ def evaluate(pairs: Sequence[tuple], policy: Policy, out_dir: str | Path, settin
     this run (for studying stopping rules offline; cells taken from the journal have none)."""
     pairs = [(tuple(map(float, d)), tuple(map(float, s))) for d, s in pairs]
     if not pairs:
-        raise InputError("--designs: the design set is empty")
+        raise InputError("designs: the design set is empty")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise InputError(f"--workers: expected a whole number >= 1, got {workers!r}")
+        raise InputError(f"workers: expected a whole number >= 1, got {workers!r}")
     out = ensure_writable_dir(out_dir)
     designs = [p[0] for p in pairs]
     header = {"result": settings.result_key(), "policy_sha256": policy.sha256,

@@ -21,7 +21,7 @@ def _positive_mm(name, value):
     return value * 1e-3
 
 
-def fab_main(args) -> int:
+def cmd_fab(args) -> int:
     from laminate.errors import InputError
 
     from .build import build_outputs, check_out_dir, write_outputs
@@ -74,7 +74,7 @@ def _loads(args):
     return read_loads(args.loads)
 
 
-def prbm_main(args) -> int:
+def cmd_prbm(args) -> int:
     import json
     import math
 
@@ -128,7 +128,7 @@ def register(sub) -> None:
     _loads_argument(p)
     p.add_argument("--accept-flags", action="store_true",
                    help="write the files although the flexure check flags something (the flags go into plan.md)")
-    p.set_defaults(func=fab_main)
+    p.set_defaults(func=cmd_fab)
 
     q = sub.add_parser("prbm", help="PRBM stiffness, stress and safety factor of the flexible links",
                        description="Check each flexible link of a design: PRBM stiffness, root bending stress, safety "
@@ -148,7 +148,7 @@ def register(sub) -> None:
                    "every direction (default: the stack's, 379 MPa along the strips, which the cut plan lays "
                    "lengthwise; 310 MPa crosswise)")
     _loads_argument(q)
-    q.set_defaults(func=prbm_main)
+    q.set_defaults(func=cmd_prbm)
 
 
 def _loads_argument(p) -> None:

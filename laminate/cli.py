@@ -1,33 +1,68 @@
-"""The `legs` command: a thin dispatcher over an explicit registry of command modules.
+"""The `legs` command: a thin dispatcher over the packages' registered commands.
 
-Every module listed in COMMAND_MODULES has `register(sub)`, which adds its commands to the
-subparsers `sub`; a nested command (`legs sim ...`) is a group made with `add_group`, whose
-subcommands are registered the same way (its own `register(sub)` functions, or modules it lists).
-A module that is missing, or has no `register`, is an error: nothing is skipped silently.
-Command modules import heavy libraries (scipy, torch, mujoco, ...) only inside their commands.
+Each package registers its own commands as entry points of the group `legs.commands` (declared in
+pyproject.toml, the ecosystem's plugin convention): each entry point is a `register(sub)` function
+that adds that package's commands to the subparsers `sub`; this module names no package. A nested
+command (`legs sim ...`) is a group made with `add_group`; its subcommands are the group's own and
+those of the entry points of `legs.commands.NAME` (e.g. `legs.commands.sim`), attached the same
+way. Handlers are named `cmd_<command>`. An entry point that cannot be loaded is an error: nothing
+is skipped silently. Command modules import heavy libraries (scipy, torch, mujoco, ...) only
+inside their commands.
+
+Library code raises InputError naming the field ("vx_cells: ..."); `main` reports it with the flag
+that sets the field ("--vx-cells: ...") when the command has one.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
+from pathlib import Path
 
 from .errors import InputError, NoValidLeg
 
-# The packages' command modules, each with `register(subparsers)`; all of them are required.
-COMMAND_MODULES = (
-    "laminate.commands",
-    "fabrication.commands",
-    "simulate.commands",
-    "learn.commands",
-    "curate.commands",
-    "robot.commands",
-)
+ENTRY_POINT_GROUP = "legs.commands"
+DISTRIBUTION = "tunable-legs"  # pyproject.toml's project name
+_SOURCE_TREE = Path(__file__).resolve().parents[1]
 
 
 class RegistryError(RuntimeError):
-    """A command module of the registry is missing or has no register(sub)."""
+    """A registered command entry point is missing or not a register(sub) function."""
+
+
+def command_entries(group: str = ENTRY_POINT_GROUP) -> tuple[str, ...]:
+    """The `module:function` targets registered under `group`, in their declared order: from the
+    pyproject.toml of the source tree this package runs from, else the installed distribution's
+    metadata (the same declaration, once installed)."""
+    pyproject = _SOURCE_TREE / "pyproject.toml"
+    if pyproject.is_file():
+        import tomllib
+
+        project = tomllib.loads(pyproject.read_text()).get("project", {})
+        if project.get("name") == DISTRIBUTION:
+            return tuple(project.get("entry-points", {}).get(group, {}).values())
+    from importlib import metadata
+
+    try:
+        eps = metadata.distribution(DISTRIBUTION).entry_points
+    except metadata.PackageNotFoundError:
+        raise RegistryError(f"the {DISTRIBUTION} distribution is not installed and no source tree was found; "
+                            f"its commands are registered as {group!r} entry points") from None
+    return tuple(ep.value for ep in eps if ep.group == group)
+
+
+def command_modules() -> tuple[str, ...]:
+    """Every module with registered commands (top level and nested groups)."""
+    groups = [ENTRY_POINT_GROUP]
+    pyproject = _SOURCE_TREE / "pyproject.toml"
+    if pyproject.is_file():
+        import tomllib
+
+        eps = tomllib.loads(pyproject.read_text()).get("project", {}).get("entry-points", {})
+        groups = [g for g in eps if g == ENTRY_POINT_GROUP or g.startswith(ENTRY_POINT_GROUP + ".")]
+    return tuple(t.split(":")[0] for g in groups for t in command_entries(g))
 
 
 class _Parser(argparse.ArgumentParser):
@@ -41,37 +76,37 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def register_modules(sub, modules) -> None:
-    """Import each module named in `modules` and call its register(sub)."""
-    for name in modules:
+def register_entries(sub, targets) -> None:
+    """Load each `module:function` target (`module` alone: its register) and call it with `sub`."""
+    for target in targets:
+        name, _, attr = target.partition(":")
+        attr = attr or "register"
         try:
             module = importlib.import_module(name)
         except ModuleNotFoundError as e:
             if e.name is not None and (name == e.name or name.startswith(e.name + ".")):
                 raise RegistryError(f"command module {name} is missing ({e})") from None
             raise
-        hook = getattr(module, "register", None)
+        hook = getattr(module, attr, None)
         if not callable(hook):
-            raise RegistryError(f"command module {name} has no register(sub) function")
+            raise RegistryError(f"command module {name} has no {attr}(sub) function")
         hook(sub)
 
 
-def add_group(sub, name: str, help: str, description: str | None = None, modules=()):
-    """A nested command `legs NAME SUBCOMMAND`; returns its subparsers (the modules listed register into
-    them, and the caller may add its own). `legs NAME` alone prints the group's help, exit 2."""
+def add_group(sub, name: str, help: str, description: str | None = None):
+    """A nested command `legs NAME SUBCOMMAND`; returns its subparsers, into which the entry points of
+    `legs.commands.NAME` register (the caller may add its own). `legs NAME` alone prints the group's
+    help, exit 2."""
     group = sub.add_parser(name, help=help, description=description or help)
     gsub = group.add_subparsers(dest=f"{name}_command", metavar="SUBCOMMAND", parser_class=type(group))
     group.set_defaults(func=lambda args: _usage(group))
-    register_modules(gsub, modules)
+    register_entries(gsub, command_entries(f"{ENTRY_POINT_GROUP}.{name}"))
     return gsub
 
 
 def _usage(parser) -> int:
     parser.print_help()
     return 2
-
-
-DISTRIBUTION = "tunable-legs"  # pyproject.toml's project name
 
 
 def version() -> str:
@@ -97,11 +132,12 @@ class _VersionAction(argparse.Action):
         parser.exit(0)
 
 
-def build_parser(modules=COMMAND_MODULES) -> argparse.ArgumentParser:
+def build_parser(entries=None) -> argparse.ArgumentParser:
+    """The `legs` parser with the commands of `entries` (default: every registered entry point)."""
     parser = _Parser(prog="legs", description="Tunable compliant laminate legs: design, fabricate, simulate, learn, curate, run.")
     parser.add_argument("--version", action=_VersionAction, help="print the version of the tunable-legs package and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    register_modules(sub, modules)
+    register_entries(sub, command_entries() if entries is None else entries)
     return parser
 
 
@@ -115,7 +151,7 @@ def main(argv=None) -> int:
     try:
         return int(args.func(args) or 0)
     except InputError as e:
-        print(f"{prog}: error: {e}", file=sys.stderr)
+        print(f"{prog}: error: {flag_message(parser, args, e)}", file=sys.stderr)
         return 2
     except NoValidLeg as e:
         print(f"{prog}: {e}", file=sys.stderr)
@@ -123,6 +159,41 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+
+
+_FIELD = re.compile(r"([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*): ")
+
+
+def _find_parser(parser, prog: str):
+    if parser.prog == prog:
+        return parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                found = _find_parser(child, prog)
+                if found is not None:
+                    return found
+    return None
+
+
+def flag_message(parser, args, error: InputError) -> str:
+    """The error with its leading field name ("vx_cells: ...") replaced by the command's flag for it
+    ("--vx-cells: ..."): the flag whose destination is the field, or the destination the command maps
+    the field to (`set_defaults(_fields={"num_envs": "envs"})`)."""
+    text = str(error)
+    m = _FIELD.match(text)
+    parser = _find_parser(parser, getattr(args, "_prog", ""))
+    if m is None or parser is None:
+        return text
+    field = m.group(1)
+    dest = getattr(args, "_fields", {}).get(field, field)
+    for action in parser._actions:
+        if action.dest == dest and action.option_strings:
+            flag = max(action.option_strings, key=len)
+            return flag + text[len(field):]
+        if action.dest == dest and not action.option_strings and action.metavar:
+            return str(action.metavar) + text[len(field):]
+    return text
 
 
 if __name__ == "__main__":

@@ -109,7 +109,7 @@ def export_checkpoint(checkpoint, out_dir: str | Path) -> dict:
     Returns {"files": [...], "onnx_max_abs_diff": float}; raises InputError when ONNX and torch disagree.
     """
     ck = checkpoint if isinstance(checkpoint, dict) else load_checkpoint(checkpoint)
-    out = ensure_writable_dir(out_dir, "--out")
+    out = ensure_writable_dir(out_dir, "out")
     policy = policy_from_checkpoint(ck)
     onnx_model = onnx_bytes(policy, ck["obs_dim"])
     diff = onnx_parity(policy, onnx_model, ck["obs_dim"])
@@ -134,7 +134,7 @@ def export_shipped(out_dir: str | Path, source: Path = SHIPPED_DIR) -> list[str]
         raise InputError(f"export shipped: no shipped policy in this installation (missing {', '.join(missing)} in "
                          f"{source}); train one with `legs train --preset quick --out RUN` and "
                          f"`legs export RUN --out {source}`")
-    out = ensure_writable_dir(out_dir, "--out")
+    out = ensure_writable_dir(out_dir, "out")
     written = []
     for name in EXPORTED_FILES:
         written.append(str(atomic_write(out / name, (source / name).read_bytes())))

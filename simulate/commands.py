@@ -4,8 +4,9 @@ Every subcommand takes the leg as every leg command does (laminate.resolve.add_l
 five design numbers (TRAVEL_OFFSET TRAVEL_LENGTH INPUT_RANGE KP KS, SI), optionally with `--shape`
 (8 numbers, no solving), or `--designs FILE.csv --row N`; `--seed`, `--attempts`.
 
-`legs sim` is a command group (laminate.cli.add_group): the model commands below and the modules
-in SIM_COMMAND_MODULES (each with register(simsub), like every command module) add its subcommands.
+`legs sim` is a command group (laminate.cli.add_group): the model commands below and the entry
+points of `legs.commands.sim` (pyproject.toml; register(simsub), like every command module) add its
+subcommands.
 """
 
 from __future__ import annotations
@@ -15,17 +16,13 @@ import sys
 from laminate.errors import InputError
 from laminate.resolve import add_leg_arguments, resolve_leg
 
-# Modules adding `legs sim` subcommands, each with register(simsub); all are required.
-SIM_COMMAND_MODULES = ("simulate.env_commands",)
-
 
 def register(sub) -> None:
-    from laminate.cli import add_group, register_modules
+    from laminate.cli import add_group
 
     simsub = add_group(sub, "sim", help="MuJoCo robot model: export, view, video (and the environment)",
                        description="MuJoCo model of the robot compiled from the leg geometry.")
     _register_model_commands(simsub)
-    register_modules(simsub, SIM_COMMAND_MODULES)
 
 
 def _register_model_commands(simsub) -> None:
@@ -33,13 +30,13 @@ def _register_model_commands(simsub) -> None:
                           description="Compile the robot for one leg design and write MJCF XML.")
     _leg_arguments(p)
     p.add_argument("--out", required=True, help="output .xml file")
-    p.set_defaults(func=_export)
+    p.set_defaults(func=cmd_export)
 
     p = simsub.add_parser("view", help="interactive viewer with a scripted trot (needs a display)")
     _leg_arguments(p)
     _gait_arguments(p)
     p.add_argument("--seconds", type=float, default=None, help="close after this long (default: never)")
-    p.set_defaults(func=_view)
+    p.set_defaults(func=cmd_view)
 
     p = simsub.add_parser("video", help="render a scripted trot offscreen to an MP4 (EGL or OSMesa)",
                           description="Render the scripted trot offscreen and write an MP4 (a finished file or "
@@ -52,7 +49,7 @@ def _register_model_commands(simsub) -> None:
     p.add_argument("--width", type=int, default=640, help="frame width in pixels (default 640, at most 1280)")
     p.add_argument("--height", type=int, default=480, help="frame height in pixels (default 480, at most 720)")
     add_camera_argument(p)
-    p.set_defaults(func=_video)
+    p.set_defaults(func=cmd_video)
 
     p = simsub.add_parser("loads", help="peak flexure moments of a leg over walking episodes -> loads.json",
                           description="Walk the robot with this leg (scripted trots, flat and rough floor) and write "
@@ -60,7 +57,7 @@ def _register_model_commands(simsub) -> None:
     add_leg_arguments(p)
     p.add_argument("--out", required=True, help="output loads.json")
     p.add_argument("--seconds", type=float, default=3.0, help="length of each episode (default 3 s)")
-    p.set_defaults(func=_loads)
+    p.set_defaults(func=cmd_loads)
 
 
 def _leg_arguments(p) -> None:
@@ -111,7 +108,7 @@ def _gait(args):
     return Gait(frequency_hz=args.gait_hz, hip_amplitude_rad=args.hip_amplitude)
 
 
-def _export(args) -> int:
+def cmd_export(args) -> int:
     from laminate.fileio import atomic_write, ensure_writable_file
 
     out = ensure_writable_file(args.out)
@@ -130,7 +127,7 @@ def _export(args) -> int:
     return 0
 
 
-def _view(args) -> int:
+def cmd_view(args) -> int:
     resolved = resolve_leg(args, allow_invalid=args.allow_invalid)
     from .model import compile_robot
     from .viewer import RenderUnavailable, view
@@ -145,7 +142,7 @@ def _view(args) -> int:
     return 0
 
 
-def _video(args) -> int:
+def cmd_video(args) -> int:
     from laminate.fileio import ensure_writable_file
 
     out = ensure_writable_file(args.out)
@@ -183,7 +180,7 @@ def _video(args) -> int:
     return 0
 
 
-def _loads(args) -> int:
+def cmd_loads(args) -> int:
     import json
 
     from laminate.fileio import atomic_write, ensure_writable_file

@@ -1,6 +1,7 @@
 """`legs sim env` and `legs sim obs`: run the batched environment, write the observation description.
 
-Registered through simulate.commands.SIM_COMMAND_MODULES (register(simsub), as every command module).
+Registered as the `legs.commands.sim` entry point `env` (pyproject.toml; register(simsub), as every
+command module).
 Heavy imports stay inside the command functions so `legs --help` stays fast.
 """
 
@@ -25,14 +26,14 @@ def register(simsub) -> None:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE",
                    help="EnvConfig override, e.g. episode_s=2 or randomisation.floor_friction=0.5,0.9")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
-    p.set_defaults(func=_run_env)
+    p.set_defaults(func=cmd_env)
 
     p = simsub.add_parser("obs", help="write the observation description (JSON) of a design set",
                           description="The 37-value observation (docs/robot-and-simulation.md) as data (order, "
                                       "scales, offsets, clip) for the robot runtime.")
     _design_arguments(p)
     p.add_argument("--out", required=True, help="output .json file")
-    p.set_defaults(func=_write_obs)
+    p.set_defaults(func=cmd_obs)
 
 
 def _design_arguments(p) -> None:
@@ -68,7 +69,7 @@ def trot_actions(t_s: float, n: int, freq_hz: float = 3.0, amp: float = 0.6):
     return np.tile(a, (n, 1))
 
 
-def _run_env(args) -> int:
+def cmd_env(args) -> int:
     import time
 
     import numpy as np
@@ -130,7 +131,7 @@ def _run_env(args) -> int:
     return 0
 
 
-def _write_obs(args) -> int:
+def cmd_obs(args) -> int:
     from laminate.fileio import ensure_writable_file
 
     out = ensure_writable_file(args.out)

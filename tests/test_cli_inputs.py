@@ -113,7 +113,7 @@ def test_space_plot_rejects_bad_file(legs, tmp_path):
     (["--max-optimisations", "-1"], ["--max-optimisations"]),
     (["--origin", "0.1", "0.1", "0.3", "0", "0.4"], ["origin", "total leg length"]),
     (["--step", "0.02", "0", "0.3", "0.1", "0.4"], ["step", "> 0"]),
-    (["--max-attempts", "-2"], ["max_attempts"]),
+    (["--max-attempts", "-2"], ["--max-attempts: must be >= 0"]),
 ])
 def test_span_rejects_bad_settings(legs, tmp_path, args, words):
     out = tmp_path / "span"

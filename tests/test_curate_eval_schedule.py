@@ -118,9 +118,9 @@ def test_episode_seeds_depend_on_their_key_only():
     assert not np.array_equal(a, episode_seeds(0, DESIGNS[0], (0, 1), np.arange(5)))
 
 
-@pytest.mark.parametrize("kw, field", [({"vx_cells": (1, 3)}, "--vx-cells"), ({"wz_cells": (0.5, 2)}, "--wz-cells"),
-                                       ({"vx_cells": (2, -2)}, "--vx-cells"), ({"episodes": 101}, "--episodes"),
-                                       ({"episodes": 0}, "--episodes"), ({"seed": -1}, "--seed")])
+@pytest.mark.parametrize("kw, field", [({"vx_cells": (1, 3)}, "vx_cells: "), ({"wz_cells": (0.5, 2)}, "wz_cells: "),
+                                       ({"vx_cells": (2, -2)}, "vx_cells: "), ({"episodes": 101}, "episodes: "),
+                                       ({"episodes": 0}, "episodes: "), ({"seed": -1}, "seed: ")])
 def test_bad_settings_name_the_field(kw, field):
     with pytest.raises(InputError, match=field):
         EvalSettings(**kw)
@@ -221,11 +221,11 @@ def test_no_cell_takes_more_than_max_episodes():
 
 
 def test_early_settings_are_checked_and_kept_out_of_the_full_mode_key():
-    with pytest.raises(InputError, match="--max-episodes"):
+    with pytest.raises(InputError, match="max_episodes: "):
         EvalSettings(max_episodes=0)
-    with pytest.raises(InputError, match="--agree-z"):
+    with pytest.raises(InputError, match="agree_z: "):
         EvalSettings(agree_z=-1.0)
-    with pytest.raises(InputError, match="--alpha"):
+    with pytest.raises(InputError, match="alpha: "):
         EvalSettings(alpha=0.6)
     assert EvalSettings(full=True).result_key() == EvalSettings(full=True, max_episodes=20, agree_z=1.0, alpha=0.1,
                                                                 min_episodes=3, cot_rel_error=0.0).result_key()

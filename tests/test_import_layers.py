@@ -99,10 +99,10 @@ def test_robot_run_time_path_needs_no_mujoco_or_torch():
 
 
 def test_command_modules_import_no_heavy_library_at_module_level():
-    from laminate.cli import COMMAND_MODULES
+    from laminate.cli import command_modules
 
     heavy = {"scipy", "torch", "mujoco", "matplotlib", "ray"}
-    for name in COMMAND_MODULES + ("simulate.env_commands", "laminate.resolve"):
+    for name in command_modules() + ("laminate.resolve",):
         path = _module_path(name)
         assert path is not None, name
         found = _runtime_closure(path, {path}) & heavy

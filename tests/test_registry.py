@@ -1,5 +1,7 @@
-"""The explicit command registry (laminate.cli): every package's commands, nested groups in the same
-style, a missing module is an error, and `legs --help` loads none of the heavy libraries."""
+"""The command registry (laminate.cli): every package registers its commands as `legs.commands` entry
+points (pyproject.toml), nested groups in the same style, one handler naming, a missing module is an
+error, library errors are reported with the flag of their field, and `legs --help` loads none of the
+heavy libraries."""
 
 import subprocess
 import sys
@@ -20,8 +22,53 @@ def _commands(parser) -> dict:
 
 
 def test_registry_lists_every_package():
-    assert cli.COMMAND_MODULES == ("laminate.commands", "fabrication.commands", "simulate.commands",
-                                   "learn.commands", "curate.commands", "robot.commands")
+    assert cli.command_entries() == ("laminate.commands:register", "fabrication.commands:register",
+                                     "simulate.commands:register", "learn.commands:register",
+                                     "curate.commands:register", "robot.commands:register")
+    assert cli.command_entries("legs.commands.sim") == ("simulate.env_commands:register",)
+    assert "simulate.env_commands" in cli.command_modules()
+
+
+def test_laminate_names_no_higher_package():
+    import inspect
+    source = inspect.getsource(cli)
+    for package in ("fabrication", "simulate", "learn", "curate", "robot"):
+        assert f"{package}." not in source and f'"{package}"' not in source, package
+
+
+def test_every_handler_is_named_cmd():
+    parser = cli.build_parser()
+    seen = []
+
+    def walk(p):
+        for a in p._actions:
+            if a.__class__.__name__ == "_SubParsersAction":
+                for child in a.choices.values():
+                    func = child.get_default("func")
+                    if func is not None and func.__name__ != "<lambda>":  # groups print their help
+                        seen.append((child.prog, func.__name__))
+                    walk(child)
+    walk(parser)
+    assert len(seen) >= 25
+    assert all(name.startswith("cmd_") for _, name in seen), [s for s in seen if not s[1].startswith("cmd_")]
+
+
+def test_library_errors_are_reported_with_the_flag_of_their_field():
+    import argparse
+    parser = cli._Parser(prog="legs")
+    sub = parser.add_subparsers(dest="command", parser_class=cli._Parser)
+    p = sub.add_parser("x")
+    p.add_argument("--vx-cells", nargs=2)
+    p.add_argument("--envs", type=int)
+    p.add_argument("POLICY")
+    p.set_defaults(_fields={"num_envs": "envs"})
+    args = parser.parse_args(["x", "p"])
+    msg = lambda text: cli.flag_message(parser, args, cli.InputError(text))  # noqa: E731
+    assert msg("vx_cells: expected two numbers") == "--vx-cells: expected two numbers"
+    assert msg("num_envs: too many") == "--envs: too many"
+    assert msg("POLICY: missing") == "POLICY: missing"
+    assert msg("alpha: not a flag here") == "alpha: not a flag here"
+    assert isinstance(args, argparse.Namespace)
 
 
 def test_every_command_is_registered_and_has_help():
@@ -36,14 +83,14 @@ def test_every_command_is_registered_and_has_help():
 
 def test_a_missing_module_is_an_error():
     with pytest.raises(cli.RegistryError, match="laminate.no_such_commands is missing"):
-        cli.build_parser(("laminate.commands", "laminate.no_such_commands"))
+        cli.build_parser(("laminate.commands:register", "laminate.no_such_commands:register"))
     with pytest.raises(cli.RegistryError, match="no_such_package.commands is missing"):
-        cli.build_parser(("no_such_package.commands",))
+        cli.build_parser(("no_such_package.commands:register",))
 
 
 def test_a_module_without_register_is_an_error():
     with pytest.raises(cli.RegistryError, match="laminate.errors has no register"):
-        cli.build_parser(("laminate.errors",))
+        cli.build_parser(("laminate.errors:register",))
 
 
 def test_a_broken_import_inside_a_module_is_not_taken_for_a_missing_module(tmp_path, monkeypatch):
@@ -54,7 +101,7 @@ def test_a_broken_import_inside_a_module_is_not_taken_for_a_missing_module(tmp_p
 
 
 def test_groups_register_like_the_top_level(monkeypatch):
-    """A nested group registers its modules with the same register(sub) hook."""
+    """A nested group NAME registers the entry points of legs.commands.NAME with the same register(sub) hook."""
     seen = []
     mod = types.ModuleType("fake_group_commands")
 
@@ -67,7 +114,9 @@ def test_groups_register_like_the_top_level(monkeypatch):
     monkeypatch.setitem(sys.modules, "fake_group_commands", mod)
     parser = cli._Parser(prog="legs")
     sub = parser.add_subparsers(dest="command", parser_class=cli._Parser)
-    cli.add_group(sub, "grp", help="a group", modules=("fake_group_commands",))
+    monkeypatch.setattr(cli, "command_entries", lambda group=cli.ENTRY_POINT_GROUP:
+                        ("fake_group_commands:register",) if group == "legs.commands.grp" else ())
+    cli.add_group(sub, "grp", help="a group")
     args = parser.parse_args(["grp", "hello"])
     assert len(seen) == 1 and args.func(args) == 0 and args._prog == "legs grp hello"
     assert parser.parse_args(["grp"]).func is not None  # `legs grp` alone prints the group's help
