@@ -70,10 +70,6 @@ def evaluate_group(pairs: Sequence[tuple], policy: Policy, settings: EvalSetting
         return []
     lo, hi = policy.norm_bounds
     ds = DesignSet.from_pairs(pairs, norm_min=lo, norm_max=hi)
-    env = LocomotionEnv(ds, config, seed=settings.seed)
-    env.steady_start_step = int(round(settings.steady_from_s / config.control_dt))
-    masses = [float(mujoco.mj_getTotalmass(m)) for m in env.base_models]
-    g = float(np.linalg.norm(env.base_models[0].opt.gravity))
     session = OnnxPolicy(policy.onnx, threads=1)  # one thread: a row's action does not depend on its place
     n = config.num_envs
     running: list = [None] * n  # env row -> (design, cell, k) of its episode (None: idle filler)
@@ -96,7 +92,10 @@ def evaluate_group(pairs: Sequence[tuple], policy: Policy, settings: EvalSetting
             cmds[r] = ((cell[0] + u[0]) * step_vx, (cell[1] + u[1]) * step_wz)
         return EpisodePlan(dids, cmds, cells, seeds)
 
-    env.episode_planner = planner
+    env = LocomotionEnv(ds, config, seed=settings.seed, episode_planner=planner,
+                        steady_start_step=int(round(settings.steady_from_s / config.control_dt)))
+    masses = [float(mujoco.mj_getTotalmass(m)) for m in env.base_models]
+    g = float(np.linalg.norm(env.base_models[0].opt.gravity))
     decided_all: list = []
     t0 = time.perf_counter()
     try:

@@ -35,21 +35,19 @@ from mujoco import rollout as mj_rollout
 from laminate.errors import InputError
 
 from . import rewards as R
-from .contract import SENSOR_FRAME
+from .contract import SENSOR_FRAME, SensorFrame
 from .designs import DesignSet
+from .env_state import EnvState
 from .keyed_random import KeyedDraws, stream_key
 from .latency import LatencyBuffer, LatencyConfig
 from .observation import HIP_INDEX, JOINT_NAMES, KNEE_INDEX, ObservationSpec, q_offset, rotate_into_body
-from .randomisation import RandomisationRanges, SensorNoise, TerrainRanges, sample as sample_randomisation
+from .randomisation import (RANDOMISED_FIELDS, RandomisationRanges, SensorNoise, TerrainRanges, apply_randomisation,
+                            sample as sample_randomisation)
 from .rewards import RewardWeights
 from .terrain import tilted_gravity
 
 ACTION_SCALE_RAD = 0.5
 _UP = np.array([0.0, 0.0, 1.0])
-# per-env arrays that carry an env from one step to the next (get_state / set_state)
-_STATE_ARRAYS = ("_state", "_warmstart", "_hip_hist", "_hip_sum", "_hip_count", "design_ids", "commands", "cells",
-                 "step_count", "_episode_limit", "_q_offset", "_input_range", "_design_vec", "_gdir",
-                 "_last_action", "_expected_time")
 EPISODE_FIELDS = ("env_ids", "design_ids", "cells", "commands", "mean_tracking_reward", "length", "terminated",
                   "mean_power_w", "mean_body_velocity", "reward_terms")
 
@@ -230,13 +228,45 @@ class UniformDesignSampler:
         return rng.integers(0, self.count, n)
 
 
+def _view(name: str) -> property:
+    """An env attribute that is a field of its EnvState: updated in place (`env.x += d` and `env.x = v`
+    write into the state's array), swapped as a whole only by set_state."""
+    def get(self):
+        return getattr(self._s, name)
+
+    def put(self, value):
+        have = getattr(self._s, name)
+        if value is not have:
+            have[...] = value
+
+    return property(get, put, doc=f"EnvState.{name} (per env)")
+
+
 class LocomotionEnv(VectorEnv):
-    """N quadrupeds of a design set on randomised terrain; obs (N, 37) float32, actions (N, 8) in [−1, 1]."""
+    """N quadrupeds of a design set on randomised terrain; obs (N, D) float32 (D from the observation
+    spec: 37 for the platform), actions (N, 8) in [−1, 1].
+
+    Hooks (evaluation, training): `command_sampler` (`.sample(design_ids, rng) -> (commands, cells)`,
+    default a uniform grid; the trainer's curriculum), `design_sampler` (`(n, rng) -> design indices`,
+    default uniform), `episode_planner` (`(ids) -> EpisodePlan`: each new episode's design, command and
+    seed, and then every random draw of a row comes from its episode's own stream) and
+    `steady_start_step` (adds steady-state means of the steps after it to info["episodes"])."""
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}
 
+    # the carried state lives in self._s (EnvState); these read it
+    _state, _warmstart, _hip_hist, _hip_sum, _hip_count = (_view(n) for n in ("state", "warmstart", "hip_hist",
+                                                                                "hip_sum", "hip_count"))
+    design_ids, commands, cells, step_count = (_view(n) for n in ("design_ids", "commands", "cells", "step_count"))
+    _episode_limit, _last_action, _expected_time = (_view(n) for n in ("episode_limit", "last_action",
+                                                                       "expected_time"))
+    _row_keys, _row_counters = _view("row_keys"), _view("row_counters")
+    _params, _acc, _steady = _view("params"), _view("accumulators"), _view("steady")
+
     def __init__(self, design_set: DesignSet, config: EnvConfig | None = None, seed: int | None = 0,
-                 models: typing.Sequence[mujoco.MjModel] | None = None):
+                 models: typing.Sequence[mujoco.MjModel] | None = None, *, command_sampler=None,
+                 design_sampler=None, episode_planner: typing.Callable[[np.ndarray], EpisodePlan] | None = None,
+                 steady_start_step: int | None = None):
         from .layout import RobotLayout
         from .model import compile_robot
 
@@ -278,19 +308,21 @@ class LocomotionEnv(VectorEnv):
             "max_torque": np.stack([m.actuator_forcerange[act, 1] for m in models]),
         }
         self._gravity_norm = float(np.linalg.norm(models[0].opt.gravity))
-        self._hfield_cells = (models[0].hfield_nrow[lay.floor_hfield] * models[0].hfield_ncol[lay.floor_hfield]
-                              if lay.floor_hfield >= 0 else 0)
 
         self.obs_spec: ObservationSpec = design_set.observation_spec()
-        if self.obs_spec.size != 37:
-            raise InputError(f"observation: expected 37 values, the description has {self.obs_spec.size}")
-        self.single_observation_space = gym.spaces.Box(-self.obs_spec.clip, self.obs_spec.clip, (37,), np.float32)
-        self.single_action_space = gym.spaces.Box(-1.0, 1.0, (8,), np.float32)
+        na = lay.nu  # one action per actuator
+        sizes = {t.name: t.size for t in self.obs_spec.terms}
+        want = {**dict(SENSOR_FRAME), "last_action": na}
+        if any(sizes.get(k) != v for k, v in want.items()):
+            raise InputError(f"observation: the env fills terms {want} (sizes), the description has {sizes}")
+        self.single_observation_space = gym.spaces.Box(-self.obs_spec.clip, self.obs_spec.clip, (self.obs_spec.size,),
+                                                       np.float32)
+        self.single_action_space = gym.spaces.Box(-1.0, 1.0, (na,), np.float32)
         self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, n)
         self.action_space = gym.vector.utils.batch_space(self.single_action_space, n)
 
-        self.command_sampler = GridCommandSampler()
-        self.design_sampler = UniformDesignSampler(len(design_set))
+        self.command_sampler = GridCommandSampler() if command_sampler is None else command_sampler
+        self.design_sampler = UniformDesignSampler(len(design_set)) if design_sampler is None else design_sampler
         self._seed = seed
         self._rng = np.random.default_rng(seed)
         threads = config.thread_count
@@ -298,43 +330,36 @@ class LocomotionEnv(VectorEnv):
         self._datas = [mujoco.MjData(models[0]) for _ in range(max(threads, 1))]
         self.models: list[mujoco.MjModel] = [None] * n  # per-env randomised copies
         k, ns = config.substeps, lay.nstate
-        self._state = np.zeros((n, ns))
-        self._warmstart = np.zeros((n, lay.nv))
-        self._ctrl = np.zeros((n, k, lay.nu))
+        self._ctrl = np.zeros((n, k, lay.nu))  # scratch of each step's rollout (not state)
         self._out_state = np.zeros((n, k, ns))
         self._out_sensor = np.zeros((n, k, lay.nsensordata))
-        self._latency = LatencyBuffer(n, sum(s for _, s in SENSOR_FRAME), config.latency)
-        self._hip_hist = np.zeros((n, config.hip_window_steps, 4))
-        self._hip_sum = np.zeros((n, 4))
-        self._hip_count = np.zeros(n, dtype=np.int64)
+        frame = sum(size for _, size in SENSOR_FRAME)
+        self._latency = LatencyBuffer(n, frame, config.latency)
         self._hip_head = 0
-        self.design_ids = np.zeros(n, dtype=np.int64)
-        self.commands = np.zeros((n, 2))
-        self.cells = np.zeros((n, 2), dtype=np.int64)
-        self.step_count = np.zeros(n, dtype=np.int64)
-        self._episode_limit = np.full(n, config.episode_steps, dtype=np.int64)
-        self._q_offset = np.zeros((n, 8))
+        self._s = EnvState(
+            state=np.zeros((n, ns)), warmstart=np.zeros((n, lay.nv)),
+            hip_hist=np.zeros((n, config.hip_window_steps, 4)), hip_sum=np.zeros((n, 4)),
+            hip_count=np.zeros(n, dtype=np.int64), design_ids=np.zeros(n, dtype=np.int64), commands=np.zeros((n, 2)),
+            cells=np.zeros((n, 2), dtype=np.int64), step_count=np.zeros(n, dtype=np.int64),
+            episode_limit=np.full(n, config.episode_steps, dtype=np.int64), last_action=np.zeros((n, na)),
+            expected_time=np.zeros(n), row_keys=np.zeros(n, dtype=np.uint64), row_counters=np.zeros(n, dtype=np.uint64),
+            params={  # this episode's randomised model values per env (kept to rebuild models exactly)
+                "kp": np.zeros((n, na)), "damping": np.zeros((n, na)), "armature": np.zeros((n, na)),
+                "frictionloss": np.zeros((n, na)), "max_torque": np.zeros((n, na)), "floor_friction": np.zeros(n),
+                "gravity": np.zeros((n, 3)), "roughness_m": np.zeros(n), "terrain_seed": np.zeros(n, dtype=np.int64)},
+            accumulators={"tracking": np.zeros(n), "power": np.zeros(n), "velocity": np.zeros((n, 3)),
+                          "terms": np.zeros((n, len(R.TERM_NAMES)))},
+            steady={"steps": np.zeros(n), "tracking": np.zeros(n), "power": np.zeros(n), "vx": np.zeros(n),
+                    "wz": np.zeros(n), "vx_error": np.zeros(n), "wz_error": np.zeros(n), "torque": np.zeros(n)},
+            latency_buffer=self._latency.buffer, latency_base_s=self._latency.base_latency_s)
+        assert set(self._s.params) == set(RANDOMISED_FIELDS)
+        # derived from the state (design_ids, params.gravity), not part of it: refreshed by _derive
+        self._q_offset = np.zeros((n, na))
         self._input_range = np.zeros(n)
-        self._design_vec = np.zeros((n, 5))
+        self._design_vec = np.zeros((n, len(design_set.vectors[0])))
         self._gdir = np.zeros((n, 3))  # unit gravity direction in the floor (= world) frame
-        self._last_action = np.zeros((n, 8))
-        self._acc = {"tracking": np.zeros(n), "power": np.zeros(n), "velocity": np.zeros((n, 3)),
-                     "terms": np.zeros((n, len(R.TERM_NAMES)))}
-        self._expected_time = np.zeros(n)
-        # optional hooks (evaluation): `episode_planner(ids) -> EpisodePlan` chooses each new episode's
-        # design, command and seed, and then every random draw of a row comes from its episode's own
-        # stream; `steady_start_step` adds steady-state means (steps after it) to info["episodes"]
-        self.episode_planner: typing.Callable[[np.ndarray], EpisodePlan] | None = None
-        self.steady_start_step: int | None = None
-        self._row_keys = np.zeros(n, dtype=np.uint64)
-        self._row_counters = np.zeros(n, dtype=np.uint64)
-        self._steady = {"steps": np.zeros(n), "tracking": np.zeros(n), "power": np.zeros(n), "vx": np.zeros(n),
-                        "wz": np.zeros(n), "vx_error": np.zeros(n), "wz_error": np.zeros(n),
-                        "torque": np.zeros(n)}
-        self._params = {  # this episode's randomised model values per env (kept to rebuild models exactly)
-            "kp": np.zeros((n, 8)), "damping": np.zeros((n, 8)), "armature": np.zeros((n, 8)),
-            "frictionloss": np.zeros((n, 8)), "max_torque": np.zeros((n, 8)), "floor_friction": np.zeros(n),
-            "gravity": np.zeros((n, 3)), "roughness_m": np.zeros(n), "terrain_seed": np.zeros(n, dtype=np.int64)}
+        self.episode_planner = episode_planner
+        self.steady_start_step = steady_start_step
         self._ready = False
 
     # -- set-up helpers ---------------------------------------------------------------------------
@@ -372,7 +397,7 @@ class LocomotionEnv(VectorEnv):
         self._hip_hist[:] = 0.0
         self._hip_sum[:] = 0.0
         ids = np.arange(n)
-        obs = np.zeros((n, 37), dtype=np.float32)
+        obs = np.zeros((n, self.obs_spec.size), dtype=np.float32)
         self._reset_envs(ids, obs)
         if options.get("stagger_episodes"):
             # first episodes are cut short at random lengths, so resets spread evenly over the steps
@@ -448,7 +473,7 @@ class LocomotionEnv(VectorEnv):
         power = res.raw["joint_power"]
 
         weighted = {t: np.where(terminated, 0.0, res.weighted[t]) for t in R.TERM_NAMES}
-        self._last_action = a
+        self._last_action[:] = a
         self.step_count += 1
         acc = self._acc
         acc["tracking"] += res.tracking
@@ -493,76 +518,54 @@ class LocomotionEnv(VectorEnv):
 
     def _build_models(self, ids: np.ndarray) -> None:
         """Each env's randomised model copy, from its design's model and its episode parameters."""
-        lay, par = self.layout, self._params
-        act, dof, floor, hf = lay.actuator_ids, lay.joint_qvel, lay.floor_geom, lay.floor_hfield
+        par = self._params
         for i in ids:  # one object per env: a copy of the design's model with this episode's values
             m = copy.deepcopy(self.base_models[self.design_ids[i]])
-            m.actuator_gainprm[act, 0] = par["kp"][i]
-            m.actuator_biasprm[act, 1] = -par["kp"][i]
-            m.dof_damping[dof] = par["damping"][i]
-            m.dof_armature[dof] = par["armature"][i]
-            m.dof_frictionloss[dof] = par["frictionloss"][i]
-            m.actuator_forcerange[act, 0] = -par["max_torque"][i]
-            m.actuator_forcerange[act, 1] = par["max_torque"][i]
-            m.geom_friction[floor, 0] = par["floor_friction"][i]
-            m.opt.gravity[:] = par["gravity"][i]
-            if hf >= 0:
-                m.hfield_size[hf, 2] = max(par["roughness_m"][i], 1e-9)
-                heights = np.random.default_rng(int(par["terrain_seed"][i])).random(self._hfield_cells,
-                                                                                     dtype=np.float32)
-                heights[0] = 1.0  # MuJoCo scales by the maximum: pin it so the bump height is exact
-                adr = m.hfield_adr[hf]
-                m.hfield_data[adr:adr + self._hfield_cells] = heights
+            apply_randomisation(m, {k: v[i] for k, v in par.items()}, self.layout)
             self.models[i] = m
+
+    def _derive(self, ids) -> None:
+        """What follows from the state of envs `ids`: design vector, input range, q_offset, gravity direction."""
+        vec = self.design_set.vectors[self.design_ids[ids]]
+        self._design_vec[ids] = vec
+        self._input_range[ids] = vec[:, 2]
+        self._q_offset[ids] = q_offset(vec[:, 2])
+        self._gdir[ids] = self._params["gravity"][ids] / self._gravity_norm
 
     # -- checkpointing ----------------------------------------------------------------------------------
     def get_state(self) -> dict:
-        """Everything needed to continue exactly where this env is (episodes, randomisation, buffers, RNG);
-        plain numpy arrays and numbers, so it pickles into a training checkpoint."""
+        """Everything needed to continue exactly where this env is (episodes, randomisation, buffers, RNG):
+        its EnvState as plain arrays and numbers (EnvState.to_dict), so it pickles into a checkpoint."""
         if not self._ready:
             raise InputError("get_state() before reset(): there is no state yet")
-        arrays = {name: getattr(self, name).copy() for name in _STATE_ARRAYS}
-        return {
-            "num_envs": self.num_envs, "designs": len(self.design_set), "arrays": arrays,
-            "params": {k: v.copy() for k, v in self._params.items()},
-            "accumulators": {k: v.copy() for k, v in self._acc.items()},
-            "latency": {"buffer": self._latency.buffer.copy(), "base_latency_s": self._latency.base_latency_s.copy(),
-                        "head": int(self._latency.head)},
-            "hip_head": int(self._hip_head), "seed": self._seed, "rng": self._rng.bit_generator.state,
-        }
+        state = dataclasses.replace(self._s, latency_head=int(self._latency.head), hip_head=int(self._hip_head),
+                                    seed=self._seed, rng=self._rng.bit_generator.state)
+        return state.to_dict()
 
     def set_state(self, state: dict) -> None:
-        """Continue from `get_state()` of an env with the same design set, config and number of envs."""
-        try:
-            n, m = int(state["num_envs"]), int(state["designs"])
-            groups = {"arrays": state["arrays"], "params": state["params"], "accumulators": state["accumulators"]}
-            latency = state["latency"]
-        except (KeyError, TypeError, ValueError) as err:
-            raise InputError(f"env state: not a LocomotionEnv state ({err!s})") from None
-        if (n, m) != (self.num_envs, len(self.design_set)):
-            raise InputError(f"env state: saved for {n} envs over {m} designs, this env has {self.num_envs} "
-                             f"over {len(self.design_set)}")
-        targets = {"arrays": {k: getattr(self, k) for k in _STATE_ARRAYS}, "params": self._params,
-                   "accumulators": self._acc}
-        targets["latency"] = {"buffer": self._latency.buffer, "base_latency_s": self._latency.base_latency_s}
-        groups["latency"] = {k: latency.get(k) for k in targets["latency"]}
-        for group, mine in targets.items():
-            for key, have in mine.items():
-                got = np.asarray(groups[group].get(key) if isinstance(groups[group], dict) else None)
-                if got.shape != have.shape:
-                    raise InputError(f"env state {group}.{key}: expected shape {have.shape}, got {got.shape}")
-        ids = np.asarray(groups["arrays"]["design_ids"])
+        """Continue from `get_state()` of an env with the same design set, config and number of envs
+        (also a state saved before EnvState)."""
+        new = EnvState.from_dict(state)
+        if new.steady is None:  # not saved before EnvState
+            new = dataclasses.replace(new, steady={k: np.zeros_like(v) for k, v in self._s.steady.items()})
+        n = int(np.shape(new.design_ids)[0]) if np.ndim(new.design_ids) else -1
+        if n != self.num_envs:
+            raise InputError(f"env state: saved for {n} envs, this env has {self.num_envs}")
+        new.check_like(self._s)
+        ids = np.asarray(new.design_ids)
+        m = len(self.design_set)
         if ids.min() < 0 or ids.max() >= m:
-            raise InputError(f"env state arrays.design_ids: expected indices in [0, {m})")
-        for group, mine in targets.items():
-            for key, have in mine.items():
-                have[...] = groups[group][key]
-        self._latency.head = int(latency["head"]) % self._latency.frames
-        self._hip_head = int(state["hip_head"]) % self.config.hip_window_steps
-        self._seed = state["seed"]
+            raise InputError(f"env state design_ids: expected indices in [0, {m})")
+        self._s = new = new.copy()
+        self._latency.buffer, self._latency.base_latency_s = new.latency_buffer, new.latency_base_s
+        self._latency.head = int(new.latency_head) % self._latency.frames
+        self._hip_head = int(new.hip_head) % self.config.hip_window_steps
+        self._seed = new.seed
         self._rng = np.random.default_rng()
-        self._rng.bit_generator.state = state["rng"]
-        self._build_models(np.arange(self.num_envs))
+        self._rng.bit_generator.state = new.rng
+        all_ids = np.arange(self.num_envs)
+        self._derive(all_ids)
+        self._build_models(all_ids)
         self._ready = True
 
     # -- internals --------------------------------------------------------------------------------
@@ -584,10 +587,7 @@ class LocomotionEnv(VectorEnv):
         rows = slice(None) if rows is None else rows
         m = sensed.shape[0]
         noise = self.config.noise.sample(m, self._rng if rng is None else rng)
-        parts, start = {}, 0
-        for name, size in SENSOR_FRAME:
-            parts[name] = sensed[:, start:start + size] + noise[name]
-            start += size
+        parts = {name: v + noise[name] for name, v in SensorFrame.from_array(sensed).terms().items()}
         parts["command"] = self.commands[rows]
         parts["last_action"] = self._last_action[rows]
         parts["design"] = self._design_vec[rows]
@@ -642,10 +642,11 @@ class LocomotionEnv(VectorEnv):
         par["frictionloss"][ids] = nom["frictionloss"] * rnd.friction_scale
         par["max_torque"][ids] = nom["max_torque"] * rnd.torque_limit_scale
         par["floor_friction"][ids] = rnd.floor_friction
-        par["gravity"][ids] = gravity = tilted_gravity(rnd.floor_roll_rad, rnd.floor_pitch_rad, self._gravity_norm)
+        par["gravity"][ids] = tilted_gravity(rnd.floor_roll_rad, rnd.floor_pitch_rad, self._gravity_norm)
         par["roughness_m"][ids] = rnd.roughness_m
         par["terrain_seed"][ids] = rng.integers(0, 2 ** 63 - 1, k, dtype=np.int64)
         self.design_ids[ids] = designs
+        self._derive(ids)
         self._build_models(ids)
         # start state: home pose, random yaw about the floor normal, at rest
         state = self._base_state[designs].copy()
@@ -658,11 +659,6 @@ class LocomotionEnv(VectorEnv):
         self._state[ids] = state
         self._warmstart[ids] = 0.0
         self._expected_time[ids] = state[:, 0]
-        vec = self.design_set.vectors[designs]
-        self._design_vec[ids] = vec
-        self._input_range[ids] = vec[:, 2]
-        self._q_offset[ids] = q_offset(vec[:, 2])
-        self._gdir[ids] = gravity / self._gravity_norm
         self._last_action[ids] = 0.0
         self.step_count[ids] = 0
         self._episode_limit[ids] = cfg.episode_steps

@@ -191,3 +191,60 @@ def sample(ranges: RandomisationRanges, terrain: TerrainRanges, n: int,
         torque_limit_scale=torque_limit, floor_friction=floor_friction, floor_roll_rad=roll,
         floor_pitch_rad=pitch, start_yaw_rad=start_yaw, roughness_m=roughness,
     )
+
+
+# -- writing an episode's values into a model ------------------------------------------------------
+RANDOMISED_FIELDS = ("kp", "damping", "armature", "frictionloss", "max_torque", "floor_friction", "gravity",
+                     "roughness_m", "terrain_seed")
+
+
+def terrain_heights(seed: int, cells: int) -> np.ndarray:
+    """The heightfield of an episode: `cells` heights in [0, 1) from its terrain seed, the first pinned at
+    1 (MuJoCo scales a heightfield by its maximum, so the bump height is exactly roughness_m)."""
+    heights = np.random.default_rng(int(seed)).random(cells, dtype=np.float32)
+    heights[0] = 1.0
+    return heights
+
+
+def apply_randomisation(model, params: dict, layout=None) -> None:
+    """Write one episode's randomised values into `model` in place: the one list of the model fields
+    each randomised term lives in. `params` holds any of RANDOMISED_FIELDS (servo terms: a scalar or one
+    value per servo in joint order; gravity (3,) m/s², the floor's tilt; roughness_m and terrain_seed for
+    a heightfield floor); a term left out keeps the model's value. `layout`: the model's RobotLayout
+    (found from the model when not given)."""
+    unknown = sorted(set(params) - set(RANDOMISED_FIELDS))
+    if unknown:
+        raise InputError(f"randomisation: unknown field(s) {', '.join(unknown)}; known: {', '.join(RANDOMISED_FIELDS)}")
+    if layout is None:
+        from .layout import RobotLayout
+        layout = RobotLayout.from_model(model)
+    act, dof, floor, hf = layout.actuator_ids, layout.joint_qvel, layout.floor_geom, layout.floor_hfield
+    if "kp" in params:
+        kp = np.broadcast_to(np.asarray(params["kp"], dtype=float), (len(act),))
+        model.actuator_gainprm[act, 0] = kp
+        model.actuator_biasprm[act, 1] = -kp
+    if "damping" in params:
+        model.dof_damping[dof] = params["damping"]
+    if "armature" in params:
+        model.dof_armature[dof] = params["armature"]
+    if "frictionloss" in params:
+        model.dof_frictionloss[dof] = params["frictionloss"]
+    if "max_torque" in params:
+        t = np.broadcast_to(np.asarray(params["max_torque"], dtype=float), (len(act),))
+        model.actuator_forcerange[act, 0] = -t
+        model.actuator_forcerange[act, 1] = t
+    if "floor_friction" in params:
+        model.geom_friction[floor, 0] = params["floor_friction"]
+    if "gravity" in params:
+        model.opt.gravity[:] = params["gravity"]
+    if hf < 0:
+        if params.get("roughness_m", 0.0) > 0:
+            raise InputError("randomisation roughness_m: this model has a plane floor (a heightfield floor has "
+                             "roughness)")
+        return
+    if "roughness_m" in params:
+        model.hfield_size[hf, 2] = max(float(params["roughness_m"]), 1e-9)
+    if "terrain_seed" in params:
+        cells = int(model.hfield_nrow[hf] * model.hfield_ncol[hf])
+        adr = model.hfield_adr[hf]
+        model.hfield_data[adr:adr + cells] = terrain_heights(params["terrain_seed"], cells)

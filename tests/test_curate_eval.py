@@ -173,8 +173,6 @@ def test_env_planner_episodes_depend_on_their_seed_only():
     ds = DesignSet.space(3)
 
     def run(num_envs, order, threads):
-        env = LocomotionEnv(ds, EnvConfig(num_envs=num_envs, episode_s=0.2, threads=threads), seed=123)
-        env.steady_start_step = 10
         todo, rows, ended, out = list(order), {}, {}, {}
 
         def planner(ids):
@@ -189,7 +187,8 @@ def test_env_planner_episodes_depend_on_their_seed_only():
             return EpisodePlan(np.array(dids), np.tile([0.2, 0.1], (k, 1)), np.tile([1, 0], (k, 1)),
                                np.array(seeds, dtype=np.uint64))
 
-        env.episode_planner = planner
+        env = LocomotionEnv(ds, EnvConfig(num_envs=num_envs, episode_s=0.2, threads=threads), seed=123,
+                            episode_planner=planner, steady_start_step=10)
         obs, _ = env.reset(seed=5)
         while len(out) < len(order):
             obs, _, _, _, info = env.step(np.tanh(obs[:, :8]))

@@ -100,11 +100,10 @@ def test_contract_runner_reproduces_env_observations(tmp_path, latency_s):
     cfg = EnvConfig(num_envs=1, randomisation=RandomisationRanges.none(), noise=SensorNoise.none(),
                     latency=latency, terrain_kind="plane", terrain_roughness_m=0.0,
                     terrain_max_tilt_rad=0.0, threads=1)
-    env = LocomotionEnv(designs, cfg, seed=0)
-    env.design_sampler = lambda n, rng: np.full(n, 1)
+    env = LocomotionEnv(designs, cfg, seed=0, design_sampler=lambda n, rng: np.full(n, 1))
     trainer = Trainer(TrainConfig(num_envs=1, num_steps=5, hidden_sizes=(32, 32), num_delegates=2,
                                   torch_threads=1), tmp_path / "run", env=env, console=None, tensorboard=False)
-    env.command_sampler = _FixedCommand()
+    env.command_sampler = _FixedCommand()  # after the trainer, which makes its curriculum the sampler
     with torch.no_grad():  # a policy whose actions are far from zero, so the action path is exercised
         trainer.policy.actor[-1].weight.mul_(40.0)
     trainer.save()

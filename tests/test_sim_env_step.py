@@ -30,10 +30,10 @@ def models(design_set):
     return [compile_robot(leg, EnvConfig().robot_config()) for leg in design_set.legs]
 
 
-def make(design_set, models, seed=0, **kw):
+def make(design_set, models, seed=0, hooks=None, **kw):
     kw.setdefault("num_envs", N)
     kw.setdefault("threads", 2)
-    return LocomotionEnv(design_set, EnvConfig(**kw), seed=seed, models=models)
+    return LocomotionEnv(design_set, EnvConfig(**kw), seed=seed, models=models, **(hooks or {}))
 
 
 def test_spaces_and_reset(design_set, models):
@@ -106,15 +106,18 @@ def test_get_state_set_state_continues_exactly(design_set, models):
         np.testing.assert_array_equal(ma.hfield_data, mb.hfield_data)
         np.testing.assert_array_equal(ma.actuator_gainprm, mb.actuator_gainprm)
     # the state is a snapshot: stepping on does not change it
-    before = state["arrays"]["_state"].copy()
+    before = state["state"].copy()
     a.step(actions[0])
-    np.testing.assert_array_equal(state["arrays"]["_state"], before)
+    np.testing.assert_array_equal(state["state"], before)
     # a state from another env size is refused by name
     c = make(design_set, models, num_envs=N + 1)
     with pytest.raises(InputError, match="env state: saved for 6 envs"):
         c.set_state(state)
-    bad = dict(state, arrays=dict(state["arrays"], commands=np.zeros((N, 3))))
-    with pytest.raises(InputError, match=r"env state arrays.commands: expected shape \(6, 2\)"):
+    bad = dict(state, commands=np.zeros((N, 3)))
+    with pytest.raises(InputError, match=r"env state commands: expected shape \(6, 2\)"):
+        b.set_state(bad)
+    bad = dict(state, params={k: v for k, v in state["params"].items() if k != "kp"})
+    with pytest.raises(InputError, match=r"env state params.kp: expected shape \(6, 8\), got None"):
         b.set_state(bad)
     with pytest.raises(InputError, match="get_state\\(\\) before reset"):
         c.get_state()
@@ -223,8 +226,7 @@ def test_command_sampler_is_replaceable(design_set, models):
             n = len(design_ids)
             return np.tile([0.3, -0.2], (n, 1)), np.tile([1, -1], (n, 1))
 
-    env = make(design_set, models)
-    env.command_sampler = Fixed()
+    env = make(design_set, models, hooks={"command_sampler": Fixed()})
     obs, _ = env.reset(seed=0)
     np.testing.assert_allclose(obs[:, :2], [[0.6, -0.05]] * N, atol=1e-6)
     cmds, cells = GridCommandSampler().sample(np.zeros(4000, int), np.random.default_rng(0))
@@ -341,3 +343,39 @@ def test_env_reward_terms_from_its_own_state(design_set, models):
         np.testing.assert_allclose(info["reward_terms"]["roll_pitch"],
                                    np.clip(-10 * (n_body[:, 0] ** 2 + n_body[:, 1] ** 2), -3, 3), atol=1e-12)
     env.close()
+
+
+def _as_version_1(state: dict) -> dict:
+    """The layout get_state() wrote before EnvState (attribute names, derived arrays saved too)."""
+    old = {"state": "_state", "warmstart": "_warmstart", "hip_hist": "_hip_hist", "hip_sum": "_hip_sum",
+           "hip_count": "_hip_count", "design_ids": "design_ids", "commands": "commands", "cells": "cells",
+           "step_count": "step_count", "episode_limit": "_episode_limit", "last_action": "_last_action",
+           "expected_time": "_expected_time"}
+    return {"num_envs": len(state["design_ids"]), "designs": 3,
+            "arrays": {o: state[n] for n, o in old.items()}, "params": state["params"],
+            "accumulators": state["accumulators"],
+            "latency": {"buffer": state["latency_buffer"], "base_latency_s": state["latency_base_s"],
+                        "head": state["latency_head"]},
+            "hip_head": state["hip_head"], "seed": state["seed"], "rng": state["rng"]}
+
+
+def test_env_state_is_one_value_and_older_states_still_continue(design_set, models):
+    """get_state() is the EnvState as a dict (no derived arrays in it); a state in the layout written
+    before EnvState (training checkpoints) continues bit for bit as well."""
+    from simulate.env_state import EnvState
+    rng = np.random.default_rng(2)
+    actions = rng.uniform(-1, 1, (10, N, 8))
+    a = make(design_set, models, episode_s=0.08)
+    a.reset(seed=4, options={"stagger_episodes": True})
+    for k in range(4):
+        a.step(actions[k])
+    state = a.get_state()
+    assert state["format"] == "legs-env-state" and "q_offset" not in str(sorted(state))
+    assert set(EnvState.from_dict(state).arrays()) >= {"state", "params.kp", "steady.tracking", "row_keys"}
+    b = make(design_set, models, episode_s=0.08, seed=77)
+    b.set_state(_as_version_1(state))
+    for k in range(4, 10):
+        for x, y in zip(a.step(actions[k])[:4], b.step(actions[k])[:4]):
+            np.testing.assert_array_equal(x, y)
+    a.close()
+    b.close()

@@ -28,7 +28,8 @@ from laminate.kinematics import solve_batch
 from laminate.leg import evaluate
 from simulate.layout import LEG_NAMES, RobotLayout
 from simulate.model import (BODY_PARTS, KNEE_SERVO_MASS_KG, RobotConfig, build_spec, compile_robot,
-                            connect_residuals_m, set_servo, total_mass_kg)
+                            connect_residuals_m, total_mass_kg)
+from simulate.randomisation import apply_randomisation
 from simulate.servo import ServoParams
 from simulate.terrain import MAX_ROUGHNESS_M, MAX_TILT_RAD, TerrainConfig
 
@@ -49,7 +50,7 @@ def _stand(model):
     """Gravity off, stiff servos; returns (layout, data)."""
     model.opt.gravity[:] = 0.0
     lay = RobotLayout.from_model(model)
-    set_servo(model, lay, kp=HOLD_KP)
+    apply_randomisation(model, {"kp": HOLD_KP}, lay)
     return lay, mujoco.MjData(model)
 
 

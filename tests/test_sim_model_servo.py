@@ -13,7 +13,8 @@ from laminate.design import Design, Shape
 from laminate.errors import InputError
 from laminate.leg import evaluate
 from simulate.layout import RobotLayout
-from simulate.model import RobotConfig, compile_robot, set_floor, set_servo
+from simulate.model import RobotConfig, compile_robot
+from simulate.randomisation import apply_randomisation, terrain_heights
 from simulate.servo import SERVO_NOMINAL, SERVO_RANDOMISATION, ServoParams, ServoRandomisation
 from simulate.terrain import TerrainConfig, heightfield_heights, tilted_gravity
 
@@ -40,12 +41,13 @@ def test_servo_terms_sit_where_the_contract_says(model):
     assert model.actuator_forcelimited[act].all()
 
 
-def test_set_servo_changes_the_servo(model):
+def test_randomised_servo_terms_change_the_servo(model):
     m = compile_robot(LEG, RobotConfig(fixed_body=True))
     m.opt.gravity[:] = 0
     lay = RobotLayout.from_model(m)
     kp = np.linspace(1.6, 2.0, 8)
-    set_servo(m, lay, kp=kp, damping=0.05, armature=5e-4, frictionloss=0.0, max_torque=0.2)
+    apply_randomisation(m, {"kp": kp, "damping": 0.05, "armature": 5e-4, "frictionloss": 0.0, "max_torque": 0.2},
+                        lay)
     np.testing.assert_allclose(m.actuator_gainprm[lay.actuator_ids, 0], kp)
     np.testing.assert_allclose(-m.actuator_biasprm[lay.actuator_ids, 1], kp)
     d = mujoco.MjData(m)
@@ -129,13 +131,15 @@ def test_floor_terms_in_place(model):
     xy = [(0.33, -0.41), (1.1, 0.7), (-2.0, 0.05)]
     rough = [floor_height(*p) for p in xy]
     assert all(0 <= h <= 0.01 + 1e-9 for h in rough) and max(rough) > 0.001
-    set_floor(m, lay, roughness_m=0.005)
+    apply_randomisation(m, {"roughness_m": 0.005}, lay)
     np.testing.assert_allclose([floor_height(*p) for p in xy], np.array(rough) / 2, atol=1e-6)
-    set_floor(m, lay, roughness_m=0.0)
-    np.testing.assert_allclose([floor_height(*p) for p in xy], 0.0, atol=1e-9)
-    set_floor(m, lay, roughness_m=0.01, heights=np.ones((TerrainConfig().grid_points,) * 2))
-    np.testing.assert_allclose([floor_height(*p) for p in xy], 0.01, atol=1e-6)
-    set_floor(m, lay, friction=0.4, roll_rad=0.05, pitch_rad=0.0)
+    apply_randomisation(m, {"roughness_m": 0.0}, lay)  # flat (MuJoCo needs a height scale > 0: 1 nm)
+    np.testing.assert_allclose([floor_height(*p) for p in xy], 0.0, atol=2e-9)
+    apply_randomisation(m, {"roughness_m": 0.01, "terrain_seed": 7}, lay)  # an episode's terrain from its seed
+    adr, cells = m.hfield_adr[lay.floor_hfield], m.hfield_nrow[lay.floor_hfield] * m.hfield_ncol[lay.floor_hfield]
+    np.testing.assert_array_equal(m.hfield_data[adr:adr + cells], terrain_heights(7, cells))
+    assert max(floor_height(*p) for p in xy) <= 0.01 + 1e-9
+    apply_randomisation(m, {"floor_friction": 0.4, "gravity": tilted_gravity(0.05, 0.0)}, lay)
     np.testing.assert_allclose(m.opt.gravity, tilted_gravity(0.05, 0.0))
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, lay.home_key)
@@ -147,7 +151,9 @@ def test_floor_terms_in_place(model):
     lay_p = RobotLayout.from_model(plane)
     assert lay_p.floor_hfield == -1
     with pytest.raises(InputError, match="plane floor"):
-        set_floor(plane, lay_p, roughness_m=0.01)
+        apply_randomisation(plane, {"roughness_m": 0.01}, lay_p)
+    with pytest.raises(InputError, match="unknown field"):
+        apply_randomisation(plane, {"roughnes_m": 0.01}, lay_p)
 
 
 def test_heightfield_heights_are_reproducible():
