@@ -19,10 +19,13 @@ REFLECTIONS = np.array([[1, 1], [-1, 1], [1, -1], [-1, -1]])
 
 
 def kmeans(points: np.ndarray, k: int, seed: int = 0, restarts: int = 10, max_iter: int = 100):
-    """Lloyd's k-means with k-means++ seeding: (centres (k', dim), labels (n,)), k' = min(k, distinct points).
+    """k-means with k-means++ seeding (scipy.cluster.vq.kmeans2, minit="++"): (centres (k', dim), labels (n,)),
+    k' = min(k, distinct points). Deterministic for a given seed; the best of `restarts` runs by
+    within-cluster squared distance. A resumed run keeps the labels its checkpoint saved."""
+    import warnings
 
-    Deterministic for a given seed; the best of `restarts` runs by within-cluster squared distance.
-    """
+    from scipy.cluster.vq import kmeans2
+
     points = np.asarray(points, dtype=float)
     if points.ndim != 2 or len(points) == 0:
         raise ValueError("kmeans: expected a non-empty (n, dim) array")
@@ -30,36 +33,17 @@ def kmeans(points: np.ndarray, k: int, seed: int = 0, restarts: int = 10, max_it
     rng = np.random.default_rng(seed)
     best = None
     for _ in range(restarts):
-        centres = _kmeans_pp(points, k, rng)
-        labels = None
-        for _ in range(max_iter):
-            d2 = ((points[:, None, :] - centres[None, :, :]) ** 2).sum(-1)
-            new_labels = d2.argmin(1)
-            if labels is not None and np.array_equal(new_labels, labels):
-                break
-            labels = new_labels
-            sums = np.zeros_like(centres)
-            np.add.at(sums, labels, points)
-            counts = np.bincount(labels, minlength=k)
-            empty = counts == 0
-            centres = np.where(empty[:, None], centres, sums / np.maximum(counts, 1)[:, None])
-            if empty.any():  # move an empty centre to the point farthest from its centre
-                far = np.argsort(-d2[np.arange(len(points)), labels])[: empty.sum()]
-                centres[empty] = points[far]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # an empty cluster in one restart: the others are kept
+            centres, labels = kmeans2(points, k, iter=max_iter, minit="++", missing="warn", seed=rng)
         inertia = ((points - centres[labels]) ** 2).sum()
-        if best is None or inertia < best[0] - 1e-12:
+        if len(np.unique(labels)) == k and (best is None or inertia < best[0] - 1e-12):
             best = (inertia, centres.copy(), labels.copy())
+    if best is None:  # every restart left a cluster empty: one centre per distinct point suffices
+        centres = np.unique(points, axis=0)[:k]
+        labels = ((points[:, None, :] - centres[None]) ** 2).sum(-1).argmin(1)
+        best = (0.0, centres, labels)
     return best[1], best[2]
-
-
-def _kmeans_pp(points: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
-    centres = [points[rng.integers(len(points))]]
-    d2 = ((points - centres[0]) ** 2).sum(1)
-    for _ in range(1, k):
-        p = d2 / d2.sum() if d2.sum() > 0 else np.full(len(points), 1.0 / len(points))
-        centres.append(points[rng.choice(len(points), p=p)])
-        d2 = np.minimum(d2, ((points - centres[-1]) ** 2).sum(1))
-    return np.array(centres)
 
 
 class GridCurriculum:

@@ -26,6 +26,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from laminate.documents import check_document
 from laminate.errors import InputError
 
 CONTRACT_NAME = "contract.json"
@@ -87,15 +88,8 @@ SCHEMA = {
 }
 
 
-def _field(error) -> str:
-    path = ".".join(str(p) for p in error.absolute_path)
-    return path or "contract"
-
-
 def validate(document: Any, where: str = "contract") -> dict:
     """The document if it satisfies SCHEMA, else an InputError naming the first offending field."""
-    import jsonschema
-
     if not isinstance(document, dict):
         raise InputError(f"policy: {where}: expected a JSON object (a policy contract), got {type(document).__name__}")
     if document.get("format") != CONTRACT_FORMAT:
@@ -103,21 +97,14 @@ def validate(document: Any, where: str = "contract") -> dict:
     if document.get("version") != CONTRACT_VERSION:
         raise InputError(f"policy: {where}: version {document.get('version')!r} is not supported "
                          f"(this version reads {CONTRACT_VERSION})")
-    errors = sorted(jsonschema.Draft202012Validator(SCHEMA).iter_errors(document),
-                    key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))))
-    if errors:
-        e = errors[0]
-        raise InputError(f"policy: {where}: {_field(e)}: {e.message}")
-    return document
+    return check_document(document, SCHEMA, f"policy: {where}")
 
 
 def quat_rotate_inverse(quat_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
     """R(q)^T v: a world vector expressed in the frame of orientation q (w, x, y, z)."""
-    w, x, y, z = np.asarray(quat_wxyz, dtype=float) / np.linalg.norm(quat_wxyz)
-    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                  [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                  [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-    return r.T @ np.asarray(v, dtype=float)
+    from .observation import rotate_into_body
+
+    return rotate_into_body(quat_wxyz, v)
 
 
 # -- the sensed frame -----------------------------------------------------------------------------

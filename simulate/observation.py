@@ -28,6 +28,20 @@ HIP_INDEX = np.array([0, 2, 4, 6])
 KNEE_INDEX = np.array([1, 3, 5, 7])
 DESIGN_VECTOR_FIELDS = ("travel_offset", "travel_length", "input_range", "parallel_stiffness", "series_stiffness")
 FORMAT_VERSION = 1
+_NUMBERS = {"type": "array", "items": {"type": "number"}}
+OBSERVATION_SCHEMA = {  # the legs-observation document (to_dict), checked by from_dict
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "type": "object", "required": ["format", "version", "terms"],
+    "properties": {
+        "format": {"const": "legs-observation"}, "version": {"const": FORMAT_VERSION},
+        "size": {"type": "integer", "minimum": 1}, "clip": {"type": "number", "exclusiveMinimum": 0},
+        "terms": {"type": "array", "minItems": 1, "items": {
+            "type": "object", "required": ["name", "size", "scale", "offset"],
+            "properties": {"name": {"type": "string", "minLength": 1}, "size": {"type": "integer", "minimum": 1},
+                           "scale": _NUMBERS, "offset": _NUMBERS, "per_env_offset": {"type": ["string", "null"]},
+                           "sensor": {"type": "boolean"}, "labels": {"type": "array", "items": {"type": "string"}}}}},
+    },
+}
 
 
 @dataclass(frozen=True)
@@ -165,11 +179,14 @@ class ObservationSpec:
 
     @classmethod
     def from_dict(cls, d: Mapping) -> "ObservationSpec":
+        from laminate.documents import check_document
+
         if not isinstance(d, Mapping) or d.get("format") != "legs-observation":
             raise InputError("observation description: not a legs-observation document")
         if d.get("version") != FORMAT_VERSION:
             raise InputError(f"observation description: version {d.get('version')!r} not supported "
                              f"(expected {FORMAT_VERSION})")
+        check_document(dict(d), OBSERVATION_SCHEMA, "observation description")
         try:
             terms = tuple(ObsTerm(name=t["name"], size=int(t["size"]), scale=tuple(t["scale"]),
                                   offset=tuple(t["offset"]), per_env_offset=t.get("per_env_offset"),
@@ -246,19 +263,15 @@ def gravity_in_body(quat_wxyz: np.ndarray) -> np.ndarray:
 
 
 def rotate_into_body(quat_wxyz: np.ndarray, v_world: np.ndarray) -> np.ndarray:
-    """R(q)^T v for each row: a world vector (3,) or (N, 3) expressed in the body frame."""
+    """R(q)^T v for each row: a world vector (3,) or (N, 3) expressed in the body frame of orientations
+    q (..., 4), w first (scipy.spatial.transform.Rotation; q need not be normalised)."""
+    from scipy.spatial.transform import Rotation
+
     q = np.asarray(quat_wxyz, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    v = np.broadcast_to(np.asarray(v_world, dtype=float), q.shape[:-1] + (3,))
-    vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
-    # columns of R are the body axes in world; R^T v = dot of v with each body axis
-    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
-    r10, r11, r12 = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
-    r20, r21, r22 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
-    return np.stack([r00 * vx + r10 * vy + r20 * vz,
-                     r01 * vx + r11 * vy + r21 * vz,
-                     r02 * vx + r12 * vy + r22 * vz], axis=-1)
+    lead = q.shape[:-1]
+    v = np.broadcast_to(np.asarray(v_world, dtype=float), lead + (3,))
+    r = Rotation.from_quat(q.reshape(-1, 4), scalar_first=True)
+    return r.apply(np.array(v.reshape(-1, 3)), inverse=True).reshape(lead + (3,))
 
 
 # -- the policy contract's conventions and observations built from a contract -------------------------

@@ -162,3 +162,16 @@ def test_reach_reports_how_far_each_delegate_opened():
                           "max_vx_mps": pytest.approx(0.6), "max_wz_radps": pytest.approx(0.4)}
     assert (reach[1 - big]["cells"], reach[1 - big]["designs"]) == (1, 2)
     assert reach[1 - big]["max_vx_mps"] == 0.0 and reach[1 - big]["max_wz_radps"] == 0.0
+
+
+def test_a_resumed_curriculum_keeps_its_saved_labels():
+    """The delegates of a run come from its checkpoint, whatever k-means would give today (the
+    clustering library may group the designs differently from the code that started the run)."""
+    pts = np.random.default_rng(4).uniform(-1, 1, (12, 5))
+    cur = GridCurriculum(pts, num_delegates=3, seed=0)
+    state = cur.state_dict()
+    state["labels"] = (state["labels"] + 1) % 3  # as another clustering would have labelled them
+    again = GridCurriculum(pts, num_delegates=3, seed=0)
+    again.load_state_dict(state)
+    np.testing.assert_array_equal(again.labels, state["labels"])
+    assert not np.array_equal(again.labels, cur.labels)
