@@ -23,7 +23,6 @@ import csv
 import dataclasses
 import hashlib
 import json
-import shutil
 import subprocess
 import sys
 import tempfile
