@@ -179,7 +179,8 @@ def _find_parser(parser, prog: str):
 def flag_message(parser, args, error: InputError) -> str:
     """The error with its leading field name ("vx_cells: ...") replaced by the command's flag for it
     ("--vx-cells: ..."): the flag whose destination is the field, or the destination the command maps
-    the field to (`set_defaults(_fields={"num_envs": "envs"})`)."""
+    the field to (`set_defaults(_fields={"num_envs": "envs"})`). Positional arguments keep the field's
+    name (their usage line names them)."""
     text = str(error)
     m = _FIELD.match(text)
     parser = _find_parser(parser, getattr(args, "_prog", ""))
@@ -191,8 +192,6 @@ def flag_message(parser, args, error: InputError) -> str:
         if action.dest == dest and action.option_strings:
             flag = max(action.option_strings, key=len)
             return flag + text[len(field):]
-        if action.dest == dest and not action.option_strings and action.metavar:
-            return str(action.metavar) + text[len(field):]
     return text
 
 

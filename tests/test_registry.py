@@ -66,7 +66,7 @@ def test_library_errors_are_reported_with_the_flag_of_their_field():
     msg = lambda text: cli.flag_message(parser, args, cli.InputError(text))  # noqa: E731
     assert msg("vx_cells: expected two numbers") == "--vx-cells: expected two numbers"
     assert msg("num_envs: too many") == "--envs: too many"
-    assert msg("POLICY: missing") == "POLICY: missing"
+    assert msg("POLICY: missing") == "POLICY: missing" and msg("policy: missing") == "policy: missing"
     assert msg("alpha: not a flag here") == "alpha: not a flag here"
     assert isinstance(args, argparse.Namespace)
 
