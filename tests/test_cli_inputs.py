@@ -7,6 +7,12 @@ import pytest
 
 from laminate.design import DESIGN_FIELDS, SHAPE_FIELDS, Design, LegRecord, Shape, format_csv, parse_csv
 
+
+@pytest.fixture
+def legs(legs_main):
+    """`legs` in this process: these tests check outputs, files and messages, not the process."""
+    return legs_main
+
 GOOD = ["0.04", "0.04", "0.5", "0.1", "1.0"]
 
 

@@ -20,7 +20,7 @@ def small_eval(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def curated(small_eval, tmp_path_factory):
-    from conftest import run_legs
+    from conftest import run_main as run_legs  # in this process: the output is what is tested
 
     out = tmp_path_factory.mktemp("cur") / "out"
     r = run_legs("curate", small_eval[0], "--out", out, "--select", "light=min:kp_r2_n_per_m@vx",

@@ -12,15 +12,15 @@ import time
 import pytest
 
 from curate.cells import CELL_COLUMNS, by_design, read_cells
-from curate.evaluate import JOURNAL, EvalSettings, design_pairs, evaluate, load_policy
+from curate.evaluate import JOURNAL, EvalSettings, design_pairs, evaluate
 from laminate.cli import main
 
 SMALL = dict(vx_cells=(-1, 1), wz_cells=(0, 0), episodes=10, min_episodes=4, episode_s=0.5, steady_from_s=0.25)
 
 
 @pytest.fixture(scope="module")
-def policy():
-    return load_policy("shipped")
+def policy(shipped_policy):
+    return shipped_policy  # loaded once for the whole test run (conftest)
 
 
 @pytest.fixture(scope="module")
@@ -87,6 +87,7 @@ def test_recorded_full_episodes_replay_to_the_early_result(reference, policy, pa
     assert format_cells(cells, list(EXTRA_COLUMNS)) == (reference / "eval_cells.csv").read_text()
 
 
+@pytest.mark.ray
 def test_ray_local_gives_the_same_result(reference, policy, pairs, tmp_path):
     ray = pytest.importorskip("ray")
     try:

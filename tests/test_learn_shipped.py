@@ -19,14 +19,13 @@ def test_shipped_policy_loads_and_runs(tmp_path):
     assert out.shape == (4, 8) and np.isfinite(out).all() and (np.abs(out) <= 1).all()
 
 
-def test_shipped_policy_reads_the_whole_space_on_its_own_scale():
+def test_shipped_policy_reads_the_whole_space_on_its_own_scale(space_designs):
     """Trained over the whole shipped space: its contract's design normalisation is the space's bounds,
     so no leg of the space lies outside what it was trained on."""
-    from simulate.designs import DesignSet
 
     contract = json.loads((SHIPPED_DIR / "contract.json").read_text())
     assert contract["observation"]["size"] == 37
-    space = DesignSet.space()
+    space = space_designs
     np.testing.assert_allclose(contract["design"]["min"], space.norm_min)
     np.testing.assert_allclose(contract["design"]["max"], space.norm_max)
     assert len(contract["design"]["set"]) == len(space)

@@ -53,13 +53,13 @@ def test_renormalised_first_layer_gives_the_same_actions_and_values():
 
 
 @pytest.mark.skipif(not SHIPPED_RUN.exists(), reason="the shipped run's checkpoint is not in this checkout")
-def test_shipped_run_carried_to_the_whole_space_acts_the_same_on_its_legs():
+def test_shipped_run_carried_to_the_whole_space_acts_the_same_on_its_legs(space_designs):
     """The shipped policy's run, re-expressed for the 409-leg space, acts as before on its 12 legs."""
     from learn.checkpoint import load_checkpoint
 
     ck = load_checkpoint(SHIPPED_RUN)
     old = ck["environment"]
-    space = DesignSet.space()
+    space = space_designs
     new = describe(space.norm_min, space.norm_max)
     state = load_initial_networks(SHIPPED_RUN, new, 37, 8, tuple(ck["config"]["hidden_sizes"]))
     before, after = ActorCritic(37, 8), ActorCritic(37, 8)

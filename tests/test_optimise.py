@@ -1,11 +1,18 @@
 """Differential evolution: finds valid legs, reproducible, warm-startable, explains failures."""
 
+import pytest
 import json
 
 import numpy as np
 
 from laminate import Design, solve
 from laminate.optimise import OptimiserSettings
+
+
+@pytest.fixture
+def legs(legs_main):
+    """`legs` in this process: these tests check outputs, files and messages, not the process."""
+    return legs_main
 
 
 def test_solve_finds_valid_reference_leg():

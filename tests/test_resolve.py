@@ -14,6 +14,12 @@ from laminate.resolve import (
     DEFAULT_ATTEMPTS, LegRequest, nearest_records, shipped_space, solve_leg, violation_summary, worst_violation,
 )
 
+
+@pytest.fixture
+def legs(legs_main):
+    """`legs` in this process: these tests check outputs, files and messages, not the process."""
+    return legs_main
+
 STANDOUT = ("0.08", "0.04", "0.60", "0.10", "1.60")  # in the shipped space: the paper's fast-running standout
 OFF_GRID = ("0.081", "0.04", "0.6", "0.1", "1.6")  # next to it, not on the grid
 KNOWN = ("0.04", "0.04", "0.5", "0.1", "1.0")  # off the grid; its shape is the leg model's example

@@ -85,9 +85,9 @@ def test_bad_design_sets():
         DesignSet.example(2, norm_min=[1] * 5, norm_max=[0] * 5)
 
 
-def test_design_sets_by_name_spread_over_the_shipped_space():
+def test_design_sets_by_name_spread_over_the_shipped_space(space_designs):
     from simulate.designs import spread_indices
-    whole = DesignSet.space()
+    whole = space_designs
     assert len(whole) == 409
     six = DesignSet.from_spec("space:6")
     assert len(six) == 6 and six.norm_min == whole.norm_min and six.norm_max == whole.norm_max
@@ -147,10 +147,11 @@ def test_harder_protocol_still_available():
         TerrainRanges(roughness="max")
 
 
-def test_env_draws_one_servo_factor_for_all_eight(tmp_path):
+def test_env_draws_one_servo_factor_for_all_eight(tmp_path, example_designs, example_models):
     """The env writes the shared factor into each servo's model values."""
     from simulate.env import EnvConfig, LocomotionEnv
-    env = LocomotionEnv(DesignSet.example(), EnvConfig(num_envs=3, threads=1, episode_s=0.2), seed=5)
+    env = LocomotionEnv(example_designs, EnvConfig(num_envs=3, threads=1, episode_s=0.2), seed=5,
+                        models=example_models)
     env.reset(seed=5)
     kp = env._params["kp"]
     nominal = env._nominal["kp"][env.design_ids]

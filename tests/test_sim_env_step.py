@@ -12,7 +12,6 @@ from laminate.errors import InputError
 from simulate.designs import DesignSet
 from simulate.env import EnvConfig, GridCommandSampler, LocomotionEnv
 from simulate.latency import LatencyConfig
-from simulate.model import compile_robot
 from simulate.observation import q_offset
 from simulate.randomisation import SensorNoise
 from simulate.rewards import TERM_NAMES
@@ -26,8 +25,9 @@ def design_set():
 
 
 @pytest.fixture(scope="module")
-def models(design_set):
-    return [compile_robot(leg, EnvConfig().robot_config()) for leg in design_set.legs]
+def models(design_set, example_models):
+    """The first example legs' robots, compiled once for the whole test run (conftest)."""
+    return example_models[:len(design_set)]
 
 
 def make(design_set, models, seed=0, hooks=None, **kw):

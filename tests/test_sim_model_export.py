@@ -14,6 +14,12 @@ from simulate.layout import JOINT_NAMES, RobotLayout, sensor_names
 from simulate.model import compile_robot, export_xml, total_mass_kg
 from simulate.viewer import Gait, probe_backend, trot_targets
 
+
+@pytest.fixture
+def legs(legs_main):
+    """`legs` in this process: these tests check outputs, files and messages, not the process."""
+    return legs_main
+
 DESIGN = ("0.04", "0.04", "0.5", "0.1", "1.0")
 SHAPE = ("0.06039", "0.02004", "0.03461", "0.04566", "0.03782", "-0.88251", "0.02719", "0.01083")
 LEG = evaluate(Design(*map(float, DESIGN)), Shape(*map(float, SHAPE)))

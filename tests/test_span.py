@@ -80,6 +80,7 @@ def test_budget_stops_the_run(tmp_path):
     assert res.optimisations == 3
 
 
+@pytest.mark.ray
 def test_ray_local_cluster_gives_the_same_designs(reference_run, tmp_path):
     pytest.importorskip("ray")
     ref_out, _ = reference_run
