@@ -198,24 +198,38 @@ def walking_load_estimate(leg, limits: PrbmLimits) -> tuple[float, float]:
     return force * lever, lever
 
 
+LOADS_SCHEMA = {  # a loads.json of `legs sim loads` (simulate/loads.py), checked by check_loads
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "type": "object", "required": ["format", "design", "shape", "stack", "series_spring"],
+    "properties": {
+        "format": {"const": LOADS_FORMAT},
+        "design": {"type": "object", "additionalProperties": {"type": "number"}},
+        "shape": {"type": "object", "additionalProperties": {"type": "number"}},
+        "stack": {"type": "string"},
+        "series_spring": {"type": "object", "required": ["peak_moment_nm"],
+                          "properties": {"peak_moment_nm": {"type": "number", "minimum": 0}}},
+    },
+}
+
+
 def check_loads(loads: dict, leg) -> dict:
-    """The series/parallel spring loads of a loads.json for this very leg (InputError otherwise)."""
+    """The series/parallel spring loads of a loads.json for this very leg (InputError naming the field
+    `loads` otherwise)."""
+    from .documents import check_document
+
     if not isinstance(loads, dict) or loads.get("format") != LOADS_FORMAT:
-        raise InputError(f"--loads: not a {LOADS_FORMAT} file (write one with `legs sim loads`)")
+        raise InputError(f"loads: not a {LOADS_FORMAT} file (write one with `legs sim loads`)")
+    check_document(loads, LOADS_SCHEMA, "loads")
     for key, mine in (("design", leg.design.as_dict()), ("shape", leg.shape.as_dict())):
-        theirs = loads.get(key) or {}
+        theirs = loads[key]
         if any(abs(float(theirs.get(k, math.nan)) - v) > 1e-9 or math.isnan(float(theirs.get(k, math.nan)))
                for k, v in mine.items()):
-            raise InputError(f"--loads: the file's {key} is not this leg's ({', '.join(f'{v:g}' for v in mine.values())})")
-    if loads.get("stack") != leg.constants.stack.name:
-        raise InputError(f"--loads: simulated with stack '{loads.get('stack')}', this leg is "
-                         f"'{leg.constants.stack.name}'")
-    try:
-        peak = float(loads["series_spring"]["peak_moment_nm"])
-    except (KeyError, TypeError, ValueError):
-        raise InputError("--loads: series_spring.peak_moment_nm missing") from None
-    if not (math.isfinite(peak) and peak >= 0):
-        raise InputError(f"--loads: series_spring.peak_moment_nm must be a number >= 0, got {peak}")
+            raise InputError(f"loads: the file's {key} is not this leg's ({', '.join(f'{v:g}' for v in mine.values())})")
+    if loads["stack"] != leg.constants.stack.name:
+        raise InputError(f"loads: simulated with stack '{loads['stack']}', this leg is '{leg.constants.stack.name}'")
+    peak = loads["series_spring"]["peak_moment_nm"]
+    if not math.isfinite(peak):
+        raise InputError(f"loads: series_spring.peak_moment_nm must be a finite number >= 0, got {peak}")
     return loads
 
 
@@ -294,6 +308,6 @@ def read_loads(path) -> dict:
     try:
         return json.loads(Path(path).read_text())
     except OSError as e:
-        raise InputError(f"--loads: cannot read {path} ({e.strerror})") from None
+        raise InputError(f"loads: cannot read {path} ({e.strerror})") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise InputError(f"--loads: {path} is not JSON ({e})") from None
+        raise InputError(f"loads: {path} is not JSON ({e})") from None
