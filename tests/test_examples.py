@@ -85,7 +85,14 @@ def _walk_filmstrip(out: str, d: Path) -> None:
     _png(d / "filmstrip.png")
 
 
-CHECKS = {"batch_solve.py": _batch_solve, "evaluate_designs.py": _evaluate_designs, "export_model.py": _export_model,
+def _policy_contract(out: str, d: Path) -> None:
+    assert "task 'quadruped locomotion', 37 inputs, 8 actions at 100 Hz, sensor delay 50 ms" in out
+    assert re.search(r"action \[(-?\d\.\d{3}, ){7}-?\d\.\d{3}\]", out)
+    assert "latency.sensor_latency_s: 3.0 is greater than the maximum of 1" in out
+    assert (d / "broken" / "contract.json").is_file()
+
+
+CHECKS = {"batch_solve.py": _batch_solve, "policy_contract.py": _policy_contract, "evaluate_designs.py": _evaluate_designs, "export_model.py": _export_model,
           "robot_trials.py": _robot_trials, "robot_virtual.py": _robot_virtual, "solve_leg.py": _solve_leg,
           "span_region.py": _span_region, "walk_filmstrip.py": _walk_filmstrip}
 SLOW = {"robot_trials.py": "realtime", "robot_virtual.py": "realtime"}
