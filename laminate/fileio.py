@@ -10,7 +10,7 @@ from pathlib import Path
 from .errors import InputError
 
 
-def ensure_writable_dir(path: str | Path, field: str = "--out") -> Path:
+def ensure_writable_dir(path: str | Path, field: str = "out") -> Path:
     """Create `path` if needed and prove it is writable, or raise InputError naming the field."""
     path = Path(path)
     if path.exists() and not path.is_dir():
@@ -24,7 +24,7 @@ def ensure_writable_dir(path: str | Path, field: str = "--out") -> Path:
     return path
 
 
-def ensure_writable_file(path: str | Path, field: str = "--out") -> Path:
+def ensure_writable_file(path: str | Path, field: str = "out") -> Path:
     path = Path(path)
     ensure_writable_dir(path.parent if str(path.parent) else Path("."), field)
     if path.exists() and path.is_dir():
@@ -120,7 +120,7 @@ def _in_use_message(path: Path, field: str) -> str:
 
 
 @contextmanager
-def hold_run_folder(path: str | Path, what: str, field: str = "--out"):
+def hold_run_folder(path: str | Path, what: str, field: str = "out"):
     """Hold run folder `path` (created if needed) for this process while the block runs, or raise
     InputError saying which process holds it.
 
