@@ -67,6 +67,7 @@ class TrainConfig:
     cell_vx: float = 0.2  # m/s
     cell_wz: float = 0.2  # rad/s
     ema_alpha: float = 0.2
+    curriculum_frontier_weight: float = 0.0  # >0: cells scoring near r_th drawn up to 1+this times as often
     max_vx: float = 1.6  # grid bounds, m/s
     max_wz: float = 1.6  # rad/s
     # run
@@ -112,6 +113,9 @@ class TrainConfig:
                 raise InputError(f"{name}: must be >= 1, got {getattr(self, name)}")
         if self.walk_check_every < 0:
             raise InputError(f"walk_check_every: must be >= 0 (0 = no walking checks), got {self.walk_check_every}")
+        if not (math.isfinite(self.curriculum_frontier_weight) and 0.0 <= self.curriculum_frontier_weight <= 100.0):
+            raise InputError("curriculum_frontier_weight: expected a number in [0, 100] (0 = uniform cells), "
+                             f"got {self.curriculum_frontier_weight}")
         if self.eval_check_every < 0:
             raise InputError(f"eval_check_every: must be >= 0 (0 = no eval checks), got {self.eval_check_every}")
         for name in ("eval_check_max_vx_cell", "eval_check_max_wz_cell"):

@@ -67,8 +67,11 @@ class GridCurriculum:
 
     def __init__(self, design_points: np.ndarray, num_delegates: int = 10, cell_size=(0.2, 0.2),
                  max_command=(1.6, 1.6), ema_alpha: float = 0.2, threshold: float | None = None,
-                 seed: int = 0):
+                 seed: int = 0, frontier_weight: float = 0.0, frontier_width: float = 0.15):
         self.cell_size = np.asarray(cell_size, dtype=float)
+        # Cells whose EMA is near r_th (the frontier) are drawn with weight 1 + frontier_weight·
+        # exp(−((ema − r_th)/frontier_width)²) instead of uniformly (0: Algorithm 2's uniform draw).
+        self.frontier_weight, self.frontier_width = float(frontier_weight), float(frontier_width)
         self.ema_alpha = float(ema_alpha)
         # r_th on the unweighted tracking score (max 1): exp(−25·‖cell/2‖²) ≈ 0.6065 for 0.2 × 0.2 cells
         self.threshold = float(threshold if threshold is not None else
@@ -89,12 +92,28 @@ class GridCurriculum:
         """Commands (n, 2) [v_x m/s, w_z rad/s] and their cells (n, 2) int for the given designs."""
         delegates = self.labels[np.asarray(design_ids, dtype=int)]
         k, nx, nw = self.active.shape
+        if self.frontier_weight > 0:
+            return self._sample_weighted(delegates, rng)
         if self._order is None:  # per delegate: flat indices of its active cells first
             flat = self.active.reshape(k, -1)
             self._order = (np.argsort(~flat, axis=1, kind="stable"), flat.sum(1))
         order, counts = self._order
         pick = np.minimum((rng.random(len(delegates)) * counts[delegates]).astype(int), counts[delegates] - 1)
         flat_index = order[delegates, pick]
+        cells = np.stack([flat_index // nw - self.half[0], flat_index % nw - self.half[1]], axis=1)
+        commands = (cells + rng.uniform(-0.5, 0.5, size=cells.shape)) * self.cell_size
+        return commands, cells
+
+    def cell_weights(self) -> np.ndarray:
+        """(k, nx, nw) sampling weight of every cell (0 where not active)."""
+        near = np.exp(-(((self.ema - self.threshold) / self.frontier_width) ** 2))
+        return np.where(self.active, 1.0 + self.frontier_weight * near, 0.0)
+
+    def _sample_weighted(self, delegates: np.ndarray, rng: np.random.Generator):
+        k, nx, nw = self.active.shape
+        cum = np.cumsum(self.cell_weights().reshape(k, -1), axis=1)[delegates]  # (n, cells)
+        u = rng.random(len(delegates)) * cum[:, -1]
+        flat_index = np.minimum((cum <= u[:, None]).sum(axis=1), nx * nw - 1)
         cells = np.stack([flat_index // nw - self.half[0], flat_index % nw - self.half[1]], axis=1)
         commands = (cells + rng.uniform(-0.5, 0.5, size=cells.shape)) * self.cell_size
         return commands, cells

@@ -162,3 +162,43 @@ def test_reach_reports_how_far_each_delegate_opened():
                           "max_vx_mps": pytest.approx(0.6), "max_wz_radps": pytest.approx(0.4)}
     assert (reach[1 - big]["cells"], reach[1 - big]["designs"]) == (1, 2)
     assert reach[1 - big]["max_vx_mps"] == 0.0 and reach[1 - big]["max_wz_radps"] == 0.0
+
+
+def test_frontier_weighting_draws_cells_near_the_threshold_more_often():
+    """curriculum_frontier_weight: a cell's draw weight is 1 + w·exp(−((ema − r_th)/width)²); 0 keeps the
+    uniform draw (the same samples as before for the same RNG)."""
+    import numpy as np
+
+    from learn.curriculum import GridCurriculum
+    points = np.array([[0.0, 0.0], [1.0, 1.0]])
+    uniform = GridCurriculum(points, num_delegates=1, max_command=(0.4, 0.2), seed=0)
+    weighted = GridCurriculum(points, num_delegates=1, max_command=(0.4, 0.2), seed=0, frontier_weight=4.0)
+    for c in (uniform, weighted):
+        c.active[0] = True  # every cell of the 5 x 3 grid open
+        c.ema[0] = 1.0  # far above r_th: weight 1
+        c.ema[0, 2, 1] = c.threshold  # cell (0, 0) on the frontier: weight 5
+        c._order = None
+    plain = GridCurriculum(points, num_delegates=1, max_command=(0.4, 0.2), seed=0)
+    plain.active[0] = True
+    a = uniform.sample(np.zeros(50, int), np.random.default_rng(1))
+    b = plain.sample(np.zeros(50, int), np.random.default_rng(1))
+    assert np.array_equal(a[1], b[1])  # weight 0: the EMAs do not matter, the draw is uniform
+    _, cells = weighted.sample(np.zeros(40000, int), np.random.default_rng(2))
+    share = np.mean((cells == 0).all(axis=1))
+    assert abs(share - 5.0 / (14 + 5.0)) < 0.01  # 5 / 19 of the draws
+    w = weighted.cell_weights()[0]
+    assert w[2, 1] == 5.0 and w[0, 0] == pytest.approx(1.0 + 4.0 * np.exp(-((1 - weighted.threshold) / 0.15) ** 2))
+    assert set(map(tuple, cells)) == {(i, j) for i in range(-2, 3) for j in range(-1, 2)}
+
+
+def test_frontier_weight_reaches_the_trainer_and_bad_values_are_refused(tmp_path):
+    from laminate.errors import InputError
+    from learn.config import TrainConfig
+    from learn.train import RESUME_TUNABLE, Trainer
+    with pytest.raises(InputError, match="curriculum_frontier_weight"):
+        TrainConfig(curriculum_frontier_weight=-1.0)
+    cfg = TrainConfig(task="toy", num_envs=4, num_steps=4, max_updates=1, hidden_sizes=(8,), num_delegates=2,
+                      torch_threads=1, curriculum_frontier_weight=2.5)
+    t = Trainer(cfg, tmp_path, console=None, tensorboard=False)
+    assert t.curriculum.frontier_weight == 2.5 and "curriculum_frontier_weight" in RESUME_TUNABLE
+    t.close()
