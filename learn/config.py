@@ -17,6 +17,7 @@ from laminate.errors import InputError
 
 PRESET_DIR = Path(__file__).with_name("presets")
 TASKS = ("locomotion", "toy")
+KL_ESTIMATORS = ("analytic", "sample")
 DEVICES = ("auto", "cpu", "cuda")
 SYMMETRY_MODES = ("none", "left-right", "full")  # learn.symmetry.MODES
 SYMMETRY_METHODS = ("loss", "augment")
@@ -54,6 +55,8 @@ class TrainConfig:
     lr_factor: float = 1.5
     lr_min: float = 1e-5
     lr_max: float = 1e-2
+    kl_estimator: str = "analytic"  # KL steering the learning rate: "analytic" (Gaussians) or "sample" (k3, published)
+    adam_eps: float = 1e-8  # Adam's epsilon (torch's default; the published trainer used 1e-5)
     # networks
     hidden_sizes: tuple = (512, 256, 128)
     init_log_std: float = 0.0
@@ -116,6 +119,10 @@ class TrainConfig:
         if not (math.isfinite(self.curriculum_frontier_weight) and 0.0 <= self.curriculum_frontier_weight <= 100.0):
             raise InputError("curriculum_frontier_weight: expected a number in [0, 100] (0 = uniform cells), "
                              f"got {self.curriculum_frontier_weight}")
+        if self.kl_estimator not in KL_ESTIMATORS:
+            raise InputError(f"kl_estimator: expected one of {', '.join(KL_ESTIMATORS)}, got {self.kl_estimator!r}")
+        if not (math.isfinite(self.adam_eps) and 0.0 < self.adam_eps < 1.0):
+            raise InputError(f"adam_eps: expected a number in (0, 1), got {self.adam_eps}")
         if self.eval_check_every < 0:
             raise InputError(f"eval_check_every: must be >= 0 (0 = no eval checks), got {self.eval_check_every}")
         for name in ("eval_check_max_vx_cell", "eval_check_max_wz_cell"):

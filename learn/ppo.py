@@ -31,6 +31,8 @@ class PPOSettings:
     lr_factor: float
     lr_min: float
     lr_max: float
+    kl_estimator: str  # "analytic" (the Gaussians' KL, rsl_rl) or "sample" (k3 on the minibatch, the published code)
+    adam_eps: float
 
     @classmethod
     def from_config(cls, config=None, **overrides) -> "PPOSettings":
@@ -50,6 +52,12 @@ def gaussian_kl(mu_old, std_old, mu_new, std_new) -> torch.Tensor:
             + (std_old.square() + (mu_old - mu_new).square()) / (2.0 * std_new.square()) - 0.5).sum(-1)
 
 
+def sample_kl(log_prob_new, log_prob_old) -> torch.Tensor:
+    """The k3 estimate of KL(old ‖ new) per sample from the log-likelihood ratio: (r − 1) − log r, (B,)."""
+    log_ratio = log_prob_new - log_prob_old
+    return torch.expm1(log_ratio) - log_ratio
+
+
 class PPO:
     """Owns the optimiser and the current learning rate; `update` consumes one filled rollout."""
 
@@ -59,7 +67,7 @@ class PPO:
         # (learn.symmetry.Symmetry, weight, "all" | "one"): a symmetry loss on the actor and critic, or None
         self.mirror = mirror
         self.learning_rate = settings.learning_rate
-        self.optimizer = torch.optim.Adam(policy.parameters(), lr=self.learning_rate)
+        self.optimizer = torch.optim.Adam(policy.parameters(), lr=self.learning_rate, eps=settings.adam_eps)
 
     def _set_lr(self, lr: float) -> None:
         self.learning_rate = float(lr)
@@ -86,7 +94,10 @@ class PPO:
                 log_prob, entropy, value, mean, std = self.policy.evaluate(mb["obs"], mb["actions"])
                 with torch.no_grad():
                     kl = gaussian_kl(mb["means"], mb["stds"], mean, std)
-                    kl_mean = kl[:collected].mean().item()
+                    if s.kl_estimator == "sample":
+                        kl_mean = sample_kl(log_prob[:collected], mb["log_probs"][:collected]).mean().item()
+                    else:
+                        kl_mean = kl[:collected].mean().item()
                     if len(kl) > collected:  # how far the policy is from symmetric (KL on the mirrored copies)
                         totals["kl_mirrored"] = totals.get("kl_mirrored", 0.0) + kl[collected:].mean().item()
                 if s.adaptive_lr:
@@ -137,3 +148,5 @@ class PPO:
     def load_state_dict(self, state: dict) -> None:
         self.optimizer.load_state_dict(state["optimizer"])
         self._set_lr(state["learning_rate"])
+        for group in self.optimizer.param_groups:  # the settings in force, not the saved run's (resume-tunable)
+            group["eps"] = self.settings.adam_eps

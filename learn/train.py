@@ -49,7 +49,7 @@ RESUME_MUTABLE = ("max_updates", "checkpoint_every", "log_every", "walk_check_ev
                   "eval_check_designs", "eval_check_max_vx_cell", "eval_check_max_wz_cell")
 RESUME_TUNABLE = ("num_epochs", "num_minibatches", "entropy_coef", "desired_kl", "lr_min", "lr_max", "lr_factor",
                   "clip_coef", "max_grad_norm", "symmetry_coef", "symmetry_mirrors", "num_envs",
-                  "normalise_reward", "init_log_std", "curriculum_frontier_weight")
+                  "normalise_reward", "init_log_std", "curriculum_frontier_weight", "kl_estimator", "adam_eps")
 # (Turning normalise_reward on for a trained critic first measures the return's spread over
 # REWARD_SCALE_WARMUP_STEPS steps, then rescales the critic's output to the normalised returns; a
 # change of init_log_std on resume resets the actor's log-std to it: exploration restored.)

@@ -96,3 +96,43 @@ def test_update_changes_policy_and_respects_gradient_clip():
     assert grads and grads[0] <= 1e-3 * (1 + 1e-4)
     assert any(not torch.equal(a, b) for a, b in zip(before, policy.parameters()))
     assert {"policy_loss", "value_loss", "entropy", "kl", "learning_rate", "clip_fraction"} <= set(stats)
+
+
+def test_sample_kl_estimates_the_gaussian_kl():
+    """k3 = (r − 1) − log r over samples of the old policy averages to KL(old ‖ new)."""
+    from learn.ppo import sample_kl
+    torch.manual_seed(1)
+    old = torch.distributions.Normal(torch.zeros(3), torch.ones(3) * 0.5)
+    new = torch.distributions.Normal(torch.full((3,), 0.1), torch.ones(3) * 0.55)
+    x = old.sample((200000,))
+    est = sample_kl(new.log_prob(x).sum(-1), old.log_prob(x).sum(-1)).mean()
+    want = torch.distributions.kl_divergence(old, new).sum()
+    assert abs(est.item() - want.item()) < 0.02 * want.item()
+    assert torch.all(sample_kl(torch.randn(50), torch.randn(50)) >= 0)  # k3 is never negative
+
+
+def test_kl_estimator_and_adam_eps_settings(tmp_path):
+    import dataclasses
+    import pytest
+
+    from laminate.errors import InputError
+    torch.manual_seed(0)
+    policy = ActorCritic(5, 2, (16,))
+    st = _filled_storage(policy)
+    a = PPO(policy, PPOSettings.from_config(kl_estimator="sample", adam_eps=1e-5))
+    assert all(g["eps"] == 1e-5 for g in a.optimizer.param_groups)
+    stats = a.update(st)
+    assert stats["kl"] >= 0
+    with pytest.raises(InputError, match="kl_estimator"):
+        TrainConfig(kl_estimator="k2")
+    with pytest.raises(InputError, match="adam_eps"):
+        TrainConfig(adam_eps=0.0)
+    cfg = TrainConfig(task="toy", num_envs=4, num_steps=4, max_updates=1, hidden_sizes=(8,), num_delegates=2,
+                      torch_threads=1, checkpoint_every=1)
+    t = Trainer(cfg, tmp_path, console=None, tensorboard=False)
+    t.run()
+    t.close()
+    r = Trainer(dataclasses.replace(cfg, adam_eps=1e-5, kl_estimator="sample", max_updates=2), tmp_path,
+                resume=True, console=None, tensorboard=False)
+    assert all(g["eps"] == 1e-5 for g in r.ppo.optimizer.param_groups) and r.ppo.settings.kl_estimator == "sample"
+    r.close()
