@@ -60,6 +60,7 @@ class TrainConfig:
     # networks
     hidden_sizes: tuple = (512, 256, 128)
     init_log_std: float = 0.0
+    privileged_critic: bool = False  # the critic also reads the env's privileged state (the actor never does)
     init_from: str = ""  # a checkpoint or run folder whose networks start this run (design inputs re-expressed)
     symmetry: str = "none"  # the robot's mirror symmetries used in the update: none, left-right or full
     symmetry_method: str = "loss"  # loss (a mirror loss, Yu et al. 2018) or augment (mirrored transitions)

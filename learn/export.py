@@ -50,7 +50,8 @@ def dumps_compact(value, indent: int = 0) -> str:
 def policy_from_checkpoint(ck: dict) -> DeterministicPolicy:
     """The deterministic policy (actor mean, clipped) of a loaded checkpoint, in eval mode on the CPU."""
     hidden = tuple(ck["config"]["hidden_sizes"])
-    net = ActorCritic(ck["obs_dim"], ck["act_dim"], hidden)
+    net = ActorCritic(ck["obs_dim"], ck["act_dim"], hidden,
+                      critic_obs_dim=int(ck["policy"]["critic.0.weight"].shape[1]))  # an asymmetric critic's inputs
     net.load_state_dict(ck["policy"])
     return DeterministicPolicy(net.actor).eval()
 

@@ -91,7 +91,8 @@ class PPO:
                 collected = len(mb["obs"])  # the KL that steers the learning rate is over collected samples
                 if self.augment is not None:
                     mb = self.augment(mb)
-                log_prob, entropy, value, mean, std = self.policy.evaluate(mb["obs"], mb["actions"])
+                critic_obs = mb.get("critic_obs")
+                log_prob, entropy, value, mean, std = self.policy.evaluate(mb["obs"], mb["actions"], critic_obs)
                 with torch.no_grad():
                     kl = gaussian_kl(mb["means"], mb["stds"], mean, std)
                     if s.kl_estimator == "sample":
@@ -122,7 +123,7 @@ class PPO:
                     from .symmetry import mirror_losses
                     symmetry, weight, mirrors = self.mirror
                     actor_loss, critic_loss = mirror_losses(self.policy, mb["obs"], mean, mb["returns"], symmetry,
-                                                            mirrors)
+                                                            mirrors, critic_obs=critic_obs)
                     loss = loss + weight * actor_loss + s.value_coef * critic_loss
                     totals["mirror_loss"] = totals.get("mirror_loss", 0.0) + actor_loss.item()
 

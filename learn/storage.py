@@ -31,7 +31,8 @@ def gae(rewards: torch.Tensor, values: torch.Tensor, next_values: torch.Tensor, 
 class RolloutStorage:
     """Fixed-size (steps, envs) buffers for one PPO update, on the training device."""
 
-    def __init__(self, num_steps: int, num_envs: int, obs_dim: int, act_dim: int, device="cpu"):
+    def __init__(self, num_steps: int, num_envs: int, obs_dim: int, act_dim: int, device="cpu",
+                 critic_obs_dim: int | None = None):
         self.num_steps, self.num_envs, self.device = num_steps, num_envs, torch.device(device)
         shape = (num_steps, num_envs)
         z = lambda *extra: torch.zeros(shape + extra, dtype=torch.float32, device=self.device)  # noqa: E731
@@ -42,9 +43,12 @@ class RolloutStorage:
         self.dones, self.terminated = z(), z()
         self.final_values = z()  # V(final_obs) where the episode was truncated at this step
         self.advantages, self.returns = z(), z()
+        # the asymmetric critic's input (observation and privileged state), when it differs from obs
+        self.critic_obs = z(critic_obs_dim) if critic_obs_dim and critic_obs_dim != obs_dim else None
         self.step = 0
 
-    def add(self, obs, actions, log_probs, values, means, stds, rewards, terminated, truncated, final_values):
+    def add(self, obs, actions, log_probs, values, means, stds, rewards, terminated, truncated, final_values,
+            critic_obs=None):
         if self.step >= self.num_steps:
             raise RuntimeError("rollout storage is full; call clear() after the update")
         t = self.step
@@ -54,6 +58,8 @@ class RolloutStorage:
         self.terminated[t] = term
         self.dones[t] = torch.clamp(term + truncated.float(), max=1.0)
         self.final_values[t] = final_values * (1.0 - term)
+        if self.critic_obs is not None:
+            self.critic_obs[t] = critic_obs
         self.step += 1
 
     def clear(self) -> None:
@@ -74,6 +80,8 @@ class RolloutStorage:
             "advantages": self.advantages.reshape(n), "returns": self.returns.reshape(n),
             "means": self.means.reshape(n, -1), "stds": self.stds.reshape(n, -1),
         }
+        if self.critic_obs is not None:
+            flat["critic_obs"] = self.critic_obs.reshape(n, -1)
         order = torch.randperm(n, generator=generator).to(self.device)
         for idx in torch.tensor_split(order, num_minibatches):
             yield {k: v[idx] for k, v in flat.items()}

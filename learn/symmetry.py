@@ -38,9 +38,12 @@ ELEMENTS = {  # name: (leg map, sign of v_x, w_z command; g_x, g_y, g_z; w_x, w_
     "half-turn": ({"fl": "rr", "rr": "fl", "fr": "rl", "rl": "fr"},
                   {"v_x_cmd": -1, "w_z_cmd": 1, "g_x": -1, "g_y": -1, "g_z": 1, "w_x": -1, "w_y": -1, "w_z": 1}),
 }
+for _legs, _signs in ELEMENTS.values():  # the body's true velocity and gravity (privileged): polar, as g
+    for _axis in "xyz":
+        _signs[f"v_{_axis}"] = _signs[f"tg_{_axis}"] = _signs[f"g_{_axis}"]
 MODES = {"none": (), "left-right": ("left-right",), "full": ("left-right", "front-rear", "half-turn")}
-PER_LEG_TERMS = ("joint_pos", "joint_vel", "last_action")
-UNCHANGED_TERMS = ("design",)
+PER_LEG_TERMS = ("joint_pos", "joint_vel", "last_action", "foot_contact")
+UNCHANGED_TERMS = ("design", "body_height", "floor_friction", "servo_factors", "latency", "roughness")
 
 
 @dataclass(frozen=True)
@@ -81,10 +84,10 @@ def _labelled_map(labels: list[str], terms: list[str], element: str) -> SignedPe
     return SignedPermutation(index, sign)
 
 
-def observation_labels(describe: dict) -> tuple[list[str], list[str]]:
-    """(label, term name) of every observation value, in order."""
+def observation_labels(describe: dict, privileged: list | None = None) -> tuple[list[str], list[str]]:
+    """(label, term name) of every observation value, in order (then the privileged terms', if given)."""
     labels, terms = [], []
-    for term in describe["observation"]["terms"]:
+    for term in list(describe["observation"]["terms"]) + list(privileged or []):
         if len(term["labels"]) != int(term["size"]):
             raise InputError(f"symmetry: observation term {term['name']} has no label per value")
         labels += list(term["labels"])
@@ -99,6 +102,10 @@ class Symmetry:
     mode: str
     observation_maps: tuple
     action_maps: tuple
+    critic_maps: tuple = ()  # over the asymmetric critic's input (observation, privileged state); () = none
+
+    def critic(self) -> tuple:
+        return self.critic_maps or self.observation_maps
 
     @property
     def copies(self) -> int:
@@ -106,17 +113,20 @@ class Symmetry:
         return 1 + len(self.observation_maps)
 
 
-def symmetry_for(describe: dict, mode: str) -> Symmetry:
-    """The maps of `mode` (none, left-right or full) for an environment description."""
+def symmetry_for(describe: dict, mode: str, privileged: list | None = None) -> Symmetry:
+    """The maps of `mode` (none, left-right or full) for an environment description; with `privileged`
+    terms (an asymmetric critic's extra inputs) also the maps over observation and privileged state."""
     if mode not in MODES:
         raise InputError(f"symmetry: expected one of {', '.join(MODES)}, got {mode!r}")
     labels, terms = observation_labels(describe)
     actions = list(describe["action"]["names"])
-    obs_maps, act_maps = [], []
+    obs_maps, act_maps, critic_maps = [], [], []
     for element in MODES[mode]:
         obs_maps.append(_labelled_map(labels, terms, element))
         act_maps.append(_labelled_map(actions, ["last_action"] * len(actions), element))
-    return Symmetry(mode, tuple(obs_maps), tuple(act_maps))
+        if privileged:
+            critic_maps.append(_labelled_map(*observation_labels(describe, privileged), element))
+    return Symmetry(mode, tuple(obs_maps), tuple(act_maps), tuple(critic_maps))
 
 
 def augment_minibatch(mb: dict, symmetry: Symmetry) -> dict:
@@ -127,6 +137,8 @@ def augment_minibatch(mb: dict, symmetry: Symmetry) -> dict:
     for key, value in mb.items():
         if key == "obs":
             out[key] = torch.cat([value] + [m(value) for m in symmetry.observation_maps])
+        elif key == "critic_obs":
+            out[key] = torch.cat([value] + [m(value) for m in symmetry.critic()])
         elif key in ("actions", "means"):
             out[key] = torch.cat([value] + [m(value) for m in symmetry.action_maps])
         elif key == "stds":
@@ -144,7 +156,7 @@ def _mirror_each(maps: tuple, x: torch.Tensor, pick: torch.Tensor) -> torch.Tens
 
 
 def mirror_losses(policy, obs: torch.Tensor, mean: torch.Tensor, returns: torch.Tensor, symmetry: Symmetry,
-                  mirrors: str = "all"):
+                  mirrors: str = "all", critic_obs: torch.Tensor | None = None):
     """(actor loss, critic loss): mean ‖μ(M_g s) − M_g μ(s)‖² over the elements g, and the critic's
     squared error on the returns at the mirrored observations.
 
@@ -156,15 +168,18 @@ def mirror_losses(policy, obs: torch.Tensor, mean: torch.Tensor, returns: torch.
     if not maps:
         zero = mean.sum() * 0.0
         return zero, zero
+    critic_in = obs if critic_obs is None else critic_obs
     if mirrors == "one":
         pick = torch.randint(len(maps), (len(obs),), device=obs.device)
         mirrored_obs = _mirror_each(maps, obs, pick)
+        mirrored_critic = mirrored_obs if critic_obs is None else _mirror_each(symmetry.critic(), critic_in, pick)
         target = _mirror_each(symmetry.action_maps, mean, pick)
         target_returns = returns
     else:
         mirrored_obs = torch.cat([m(obs) for m in maps])
+        mirrored_critic = mirrored_obs if critic_obs is None else torch.cat([m(critic_in) for m in symmetry.critic()])
         target = torch.cat([m(mean) for m in symmetry.action_maps])
         target_returns = returns.repeat(len(maps))
     actor = (policy.actor(mirrored_obs) - target).square().sum(-1).mean()
-    critic = (policy.value(mirrored_obs) - target_returns).square().mean()
+    critic = (policy.value(mirrored_critic) - target_returns).square().mean()
     return actor, critic

@@ -49,8 +49,10 @@ RESUME_MUTABLE = ("max_updates", "checkpoint_every", "log_every", "walk_check_ev
                   "eval_check_designs", "eval_check_max_vx_cell", "eval_check_max_wz_cell")
 RESUME_TUNABLE = ("num_epochs", "num_minibatches", "entropy_coef", "desired_kl", "lr_min", "lr_max", "lr_factor",
                   "clip_coef", "max_grad_norm", "symmetry_coef", "symmetry_mirrors", "num_envs",
-                  "normalise_reward", "init_log_std", "curriculum_frontier_weight", "kl_estimator", "adam_eps")
-# (Turning normalise_reward on for a trained critic first measures the return's spread over
+                  "normalise_reward", "init_log_std", "curriculum_frontier_weight", "kl_estimator", "adam_eps",
+                  "privileged_critic")
+# (Turning privileged_critic on widens the critic's first layer by zero weights for the privileged inputs,
+# the same values as before; turning it off is refused. Turning normalise_reward on for a trained critic first measures the return's spread over
 # REWARD_SCALE_WARMUP_STEPS steps, then rescales the critic's output to the normalised returns; a
 # change of init_log_std on resume resets the actor's log-std to it: exploration restored.)
 REWARD_SCALE_WARMUP_STEPS = 100
@@ -164,21 +166,31 @@ class Trainer:
             raise InputError(f"num_envs: the environment has {self.env.num_envs}, the config says {config.num_envs}")
         self.obs_dim = int(self.env.single_observation_space.shape[0])
         self.act_dim = int(self.env.single_action_space.shape[0])
-        self.policy = ActorCritic(self.obs_dim, self.act_dim, config.hidden_sizes, config.init_log_std).to(self.device)
+        self.privileged = None  # the privileged terms the critic reads (an asymmetric actor-critic), or None
+        if config.privileged_critic:
+            if not hasattr(self.env, "privileged_observation"):
+                raise InputError("privileged_critic: this environment has no privileged state (the quadruped has)")
+            self.privileged = self.env.privileged_spec()
+        self.critic_obs_dim = self.obs_dim + sum(int(t["size"]) for t in self.privileged or ())
+        self.policy = ActorCritic(self.obs_dim, self.act_dim, config.hidden_sizes, config.init_log_std,
+                                  critic_obs_dim=self.critic_obs_dim).to(self.device)
         if config.init_from and checkpoint is None:  # start from another run's gait, read on this run's scale
+            from .networks import widen_critic_input
             from .transfer import load_initial_networks
-            self.policy.load_state_dict(load_initial_networks(config.init_from, describe_env(self.env), self.obs_dim,
-                                                              self.act_dim, config.hidden_sizes))
+            state = load_initial_networks(config.init_from, describe_env(self.env), self.obs_dim, self.act_dim,
+                                          config.hidden_sizes)
+            self.policy.load_state_dict(widen_critic_input(state, self.critic_obs_dim))
         augment = mirror = None
         if config.symmetry != "none":
             from .symmetry import augment_minibatch, symmetry_for
-            symmetry = symmetry_for(describe_env(self.env), config.symmetry)
+            symmetry = symmetry_for(describe_env(self.env), config.symmetry, self.privileged)
             if config.symmetry_method == "augment":
                 augment = lambda mb: augment_minibatch(mb, symmetry)  # noqa: E731
             else:
                 mirror = (symmetry, config.symmetry_coef, config.symmetry_mirrors)
         self.ppo = PPO(self.policy, PPOSettings.from_config(config), augment=augment, mirror=mirror)
-        self.storage = RolloutStorage(config.num_steps, config.num_envs, self.obs_dim, self.act_dim, self.device)
+        self.storage = RolloutStorage(config.num_steps, config.num_envs, self.obs_dim, self.act_dim, self.device,
+                                      critic_obs_dim=self.critic_obs_dim)
         self.curriculum = GridCurriculum(
             design_points(self.env.design_set), num_delegates=config.num_delegates,
             cell_size=(config.cell_vx, config.cell_wz), max_command=(config.max_vx, config.max_wz),
@@ -195,7 +207,6 @@ class Trainer:
         self.episode_return = np.zeros(config.num_envs)
         self._last_episode: dict = {}  # newest episode statistics, for the console
         self._walk_legs = None  # the walking check's legs when they are not the training designs (built once)
-        self._eval_pairs = None  # (EvalCheck, its legs' (design, shape) vectors), built at the first eval check
 
         if checkpoint is not None:
             self._restore(checkpoint)
@@ -205,6 +216,7 @@ class Trainer:
         else:
             obs, _ = self.env.reset(seed=config.seed, options=self._reset_options())
             self.obs = _to_tensor(obs, self.device)
+            self.critic_obs = self._critic_input(self.obs)
             atomic_write(self.out_dir / "config.json", config.to_json())
 
         self.writer = None
@@ -212,8 +224,11 @@ class Trainer:
             from torch.utils.tensorboard import SummaryWriter
             self.writer = SummaryWriter(str(self.out_dir / TENSORBOARD_DIR), purge_step=self.global_step or None)
         self._trim_metrics()
-        trained_critic = checkpoint is not None or bool(config.init_from)
-        if self.reward_norm is not None and self.reward_norm.count == 0 and trained_critic:
+        if checkpoint is not None:
+            raw_critic = checkpoint.get("reward_normaliser") is None
+        else:
+            raw_critic = bool(config.init_from) and _trained_on_raw_rewards(config.init_from)
+        if self.reward_norm is not None and self.reward_norm.count == 0 and raw_critic:
             self._rescale_critic_to_normalised_returns(REWARD_SCALE_WARMUP_STEPS)
 
     def _rescale_critic_to_normalised_returns(self, steps: int) -> None:
@@ -226,6 +241,7 @@ class Trainer:
             obs, reward, terminated, truncated, info = self.env.step(self._env_action(action))
             self.reward_norm.observe(reward, np.asarray(terminated) | np.asarray(truncated))
             self.obs = _to_tensor(obs, self.device)
+            self.critic_obs = self._critic_input(self.obs)
             self.episode_return += np.asarray(reward, dtype=float)
             episodes = info.get("episodes")
             if episodes is not None and len(episodes["env_ids"]):
@@ -239,6 +255,14 @@ class Trainer:
             print(f"legs train: rewards normalised from here on; return std {self.reward_norm.std:.3f} measured over "
                   f"{steps} steps, the critic rescaled to it", flush=True,
                   file=sys.stdout if self.console == "stdout" else self.console)
+
+    def _critic_input(self, obs: torch.Tensor, privileged=None) -> torch.Tensor | None:
+        """The asymmetric critic's input (observation, then the env's privileged state now, or the given
+        rows); None when the critic reads the observation alone."""
+        if self.privileged is None:
+            return None
+        priv = self.env.privileged_observation() if privileged is None else privileged
+        return torch.cat([obs, _to_tensor(priv, self.device)], dim=-1)
 
     @staticmethod
     def _env_action(action: torch.Tensor) -> np.ndarray:
@@ -273,7 +297,7 @@ class Trainer:
         log = _Accumulator()
         self.storage.clear()
         for _ in range(cfg.num_steps):
-            action, log_prob, value, mean, std = policy.act(self.obs)
+            action, log_prob, value, mean, std = policy.act(self.obs, self.critic_obs)
             obs, reward, terminated, truncated, info = env.step(self._env_action(action))
             terminated = np.asarray(terminated, dtype=bool)
             truncated = np.asarray(truncated, dtype=bool) & ~terminated
@@ -283,13 +307,18 @@ class Trainer:
             final_values = torch.zeros(cfg.num_envs, device=self.device)
             cut = np.flatnonzero(truncated)
             if cut.size:
+                final = _to_tensor(info["final_obs"][cut], self.device)
+                if self.privileged is not None:
+                    final = self._critic_input(final, info["final_privileged_obs"][cut])
                 with torch.no_grad():
-                    final_values[cut] = policy.value(_to_tensor(info["final_obs"][cut], self.device))
+                    final_values[cut] = policy.value(final)
             reward_t = _to_tensor(learnt, self.device)
             self.storage.add(self.obs, action, log_prob, value, mean, std, reward_t,
                              torch.as_tensor(terminated, device=self.device),
-                             torch.as_tensor(truncated, device=self.device), final_values)
+                             torch.as_tensor(truncated, device=self.device), final_values,
+                             critic_obs=self.critic_obs)
             self.obs = _to_tensor(obs, self.device)
+            self.critic_obs = self._critic_input(self.obs)
 
             self.episode_return += np.asarray(reward, dtype=float)
             for name, values in info.get("reward_terms", {}).items():
@@ -299,7 +328,7 @@ class Trainer:
             if episodes is not None and len(episodes["env_ids"]):
                 self._finish_episodes(episodes, log)
         with torch.no_grad():
-            last_values = policy.value(self.obs)
+            last_values = policy.value(self.obs if self.critic_obs is None else self.critic_obs)
         self.storage.compute_returns(last_values, cfg.gamma, cfg.gae_lambda)
         return log.means()
 
@@ -430,28 +459,22 @@ class Trainer:
         return record
 
     def eval_check(self) -> dict:
-        """The evaluation protocol (learn.evalcheck: `legs eval`'s episodes and decisions) on the
-        eval_check_designs and grid. Appends to RUN/evals.jsonl and TensorBoard (eval/...), and keeps the
-        checkpoint of the best check so far (the largest m_vx + m_wz summed over the legs, then the mean
-        cell score; among checks of the same legs and grid) as RUN/best.pt. Touches no training RNG."""
+        """The evaluation protocol (learn.evalcheck: the `legs eval` command) on the eval_check_designs and
+        grid. Appends to RUN/evals.jsonl and TensorBoard (eval/...), and keeps the checkpoint of the best
+        check so far (the largest m_vx + m_wz summed over the legs, then the mean cell score; among checks
+        of the same legs and grid) as RUN/best.pt. Touches no training RNG."""
         import tempfile
 
-        from curate.evaluate import load_policy
-
-        from .evalcheck import EvalCheck, check_pairs, eval_rank, run_eval_check
+        from .evalcheck import EvalCheck, batch_for, eval_rank, run_eval_check
         from .export import export_checkpoint
 
         cfg = self.config
-        check = EvalCheck(cfg.eval_check_designs, cfg.eval_check_max_vx_cell, cfg.eval_check_max_wz_cell)
-        if self._eval_pairs is None or self._eval_pairs[0] != check:
-            self._eval_pairs = (check, check_pairs(check.designs))
-        pairs = self._eval_pairs[1]
-        # a batch of 32 episodes per leg, at most 128 (the cells do not depend on the batch)
-        batched = dataclasses.replace(check, num_envs=min(check.num_envs, 32 * len(pairs)))
+        check = EvalCheck(cfg.eval_check_designs, cfg.eval_check_max_vx_cell, cfg.eval_check_max_wz_cell,
+                          num_envs=batch_for(cfg.eval_check_designs))
         state = self.state()
         with tempfile.TemporaryDirectory() as tmp, torch.random.fork_rng(devices=[]):
-            export_checkpoint(state, tmp)
-            result = run_eval_check(load_policy(tmp), pairs, batched)
+            export_checkpoint(state, Path(tmp) / "policy")
+            result = run_eval_check(Path(tmp) / "policy", Path(tmp) / "eval", check)
         described = {k: v for k, v in dataclasses.asdict(check).items() if k != "num_envs"}
         record = {"update": self.update, "global_step": self.global_step, "check": described, **result}
         path = self.out_dir / EVALS_NAME
@@ -531,6 +554,7 @@ class Trainer:
             "rng": rng,
             "env_state": env_state,
             "obs": self.obs.detach().cpu(),
+            "critic_obs": None if self.critic_obs is None else self.critic_obs.detach().cpu(),
             "episode_return": self.episode_return.copy(),
             "reward_normaliser": None if self.reward_norm is None else self.reward_norm.state_dict(),
             "environment": describe_env(self.env),
@@ -543,8 +567,12 @@ class Trainer:
         if (ck["obs_dim"], ck["act_dim"]) != (self.obs_dim, self.act_dim):
             raise InputError(f"--resume: checkpoint is for obs {ck['obs_dim']} / actions {ck['act_dim']}, "
                              f"the environment has {self.obs_dim} / {self.act_dim}")
-        self.policy.load_state_dict(ck["policy"])
-        self.ppo.load_state_dict(ck["ppo"])
+        from .networks import widen_critic_input
+        saved_width = int(ck["policy"]["critic.0.weight"].shape[1])
+        if saved_width > self.critic_obs_dim:
+            raise InputError("--resume: the run's critic reads privileged state; privileged_critic cannot be turned off")
+        self.policy.load_state_dict(widen_critic_input(ck["policy"], self.critic_obs_dim))
+        self.ppo.load_state_dict(_widen_critic_moments(ck["ppo"], self.policy, saved_width))
         self.curriculum.load_state_dict(ck["curriculum"])
         self.update, self.global_step = int(ck["update"]), int(ck["global_step"])
         self.episodes, self.elapsed_s = int(ck["episodes"]), float(ck["elapsed_s"])
@@ -560,12 +588,16 @@ class Trainer:
         if env_state is not None and hasattr(self.env, "set_state") and not resized:
             self.env.set_state(env_state)
             self.obs = ck["obs"].to(self.device)
+            saved_critic_obs = ck.get("critic_obs")
+            self.critic_obs = (saved_critic_obs.to(self.device) if saved_critic_obs is not None
+                               and self.privileged is not None else self._critic_input(self.obs))
         else:
             if not resized:
                 warnings.warn("the environment could not be checkpointed: its episodes restart on resume",
                               stacklevel=2)
             obs, _ = self.env.reset(seed=self.config.seed + self.update, options=self._reset_options())
             self.obs = _to_tensor(obs, self.device)
+            self.critic_obs = self._critic_input(self.obs)
             self.episode_return = np.zeros(self.env.num_envs)
 
     def _trim_metrics(self) -> None:
@@ -584,6 +616,28 @@ class Trainer:
         close = getattr(self.env, "close", None)
         if close is not None:
             close()
+
+
+def _trained_on_raw_rewards(source: str) -> bool:
+    """Whether the run whose networks start this one (init_from) fitted its critic to raw rewards."""
+    from .checkpoint import CHECKPOINT_NAME, load_checkpoint
+    path = Path(source).expanduser()
+    return load_checkpoint(path / CHECKPOINT_NAME if path.is_dir() else path).get("reward_normaliser") is None
+
+
+def _widen_critic_moments(ppo_state: dict, policy: torch.nn.Module, saved_width: int) -> dict:
+    """The optimiser state with Adam's moments of the critic's first layer widened by zeros, as the
+    layer itself was (a resume that turned privileged_critic on)."""
+    names = [name for name, _ in policy.named_parameters()]
+    k = names.index("critic.0.weight")
+    width = dict(policy.named_parameters())["critic.0.weight"].shape[1]
+    moments = ppo_state["optimizer"]["state"].get(k)
+    if width == saved_width or moments is None:
+        return ppo_state
+    state = {**ppo_state, "optimizer": {**ppo_state["optimizer"], "state": dict(ppo_state["optimizer"]["state"])}}
+    state["optimizer"]["state"][k] = {key: (torch.cat([v, v.new_zeros(v.shape[0], width - saved_width)], dim=1)
+                                            if key in ("exp_avg", "exp_avg_sq") else v) for key, v in moments.items()}
+    return state
 
 
 def merge_resume_config(saved: TrainConfig, requested: TrainConfig | None) -> TrainConfig:

@@ -48,6 +48,20 @@ from .terrain import tilted_gravity
 
 ACTION_SCALE_RAD = 0.5
 _UP = np.array([0.0, 0.0, 1.0])
+# The privileged observation (LocomotionEnv.privileged_observation), term by term.
+PRIVILEGED_TERMS = (
+    {"name": "body_velocity", "size": 3, "labels": ["v_x", "v_y", "v_z"], "unit": "m/s, body frame"},
+    {"name": "body_height", "size": 1, "labels": ["height"], "unit": "m / 0.1, body origin above z = 0"},
+    {"name": "foot_contact", "size": 4, "labels": [f"contact_{leg}" for leg in ("fl", "fr", "rl", "rr")],
+     "unit": "1 when the foot touches the floor"},
+    {"name": "floor_friction", "size": 1, "labels": ["friction"], "unit": "sliding friction"},
+    {"name": "servo_factors", "size": 5, "labels": ["kp", "damping", "armature", "frictionloss", "max_torque"],
+     "unit": "10 x (drawn / nominal - 1), mean over the servos"},
+    {"name": "latency", "size": 1, "labels": ["latency"], "unit": "episode's sensor latency / 0.05 s"},
+    {"name": "roughness", "size": 1, "labels": ["roughness"], "unit": "episode's bump height / 0.01 m"},
+    {"name": "true_gravity", "size": 3, "labels": ["tg_x", "tg_y", "tg_z"], "unit": "unit vector, body frame"},
+)
+PRIVILEGED_SIZE = sum(t["size"] for t in PRIVILEGED_TERMS)
 EPISODE_FIELDS = ("env_ids", "design_ids", "cells", "commands", "mean_tracking_reward", "length", "terminated",
                   "mean_power_w", "mean_body_velocity", "reward_terms")
 
@@ -380,6 +394,35 @@ class LocomotionEnv(VectorEnv):
                         "frame_dt_s": self.config.latency.frame_dt_s, "terms": [n for n, _ in SENSOR_FRAME]},
         }
 
+    # -- privileged state (for an asymmetric critic) -------------------------------------------
+    def privileged_spec(self) -> list[dict]:
+        """The privileged observation's terms, in order: what the simulator knows and the robot cannot
+        sense (learn's critic may read it; the exported actor never does). Labels follow the mirror
+        rules of learn.symmetry."""
+        return [dict(t) for t in PRIVILEGED_TERMS]
+
+    def privileged_observation(self, rows: np.ndarray | None = None) -> np.ndarray:
+        """(len(rows), PRIVILEGED_SIZE) float32 of the envs' current state (after a step, a new episode's
+        start for envs just reset): true body-frame linear velocity, body height, foot contacts, floor
+        friction, servo factors, the episode's sensor latency, bump height and true gravity direction."""
+        lay = self.layout
+        rows = np.arange(self.num_envs) if rows is None else np.asarray(rows, dtype=np.intp)
+        st = self._state[rows]
+        qp0, qv0 = 1, 1 + lay.nq
+        quat = st[:, qp0 + lay.root_qpos[3:7]]
+        vel = rotate_into_body(quat, st[:, qv0 + lay.root_qvel[0:3]])
+        height = st[:, qp0 + lay.root_qpos[2]]
+        found = self._out_sensor[rows, -1][:, lay.foot_found] > 0
+        contacts = np.where((self.step_count[rows] > 0)[:, None], found, False).astype(float)
+        par, nom = self._params, self._nominal
+        designs = self.design_ids[rows]
+        factors = [par[k][rows].mean(axis=1) / nom[k][designs].mean(axis=1) - 1.0
+                   for k in ("kp", "damping", "armature", "frictionloss", "max_torque")]
+        gravity = rotate_into_body(quat, self._gdir[rows])
+        out = np.column_stack([vel, height / 0.1, contacts, par["floor_friction"][rows], 10.0 * np.stack(factors, 1),
+                               self._latency.base_latency_s[rows] / 0.05, par["roughness_m"][rows] / 0.01, gravity])
+        return np.nan_to_num(out, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32)
+
     # -- gymnasium API --------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start every env anew; options {"stagger_episodes": True} cuts the first episodes at random
@@ -507,6 +550,8 @@ class LocomotionEnv(VectorEnv):
         info["episodes"] = self._episode_summary(ids, terminated[ids])
         if ids.size:
             info["final_obs"][ids] = obs[ids]
+            info["final_privileged_obs"] = np.zeros((n, PRIVILEGED_SIZE), dtype=np.float32)
+            info["final_privileged_obs"][ids] = self.privileged_observation(ids)
             self._reset_envs(ids, obs)
         return obs, reward.astype(np.float32), terminated, truncated, info
 

@@ -7,13 +7,12 @@ import json
 import pytest
 import torch
 
-from curate.evaluate import evaluate, load_policy
+from curate.evaluate import EvalSettings, evaluate, load_policy
 from curate.metrics import compute_metrics
 from learn.config import TrainConfig
 from learn.evalcheck import EvalCheck, eval_rank, run_eval_check
 from learn.export import export_checkpoint
 from learn.train import Trainer
-from simulate.designs import DesignSet
 
 TINY = TrainConfig(task="locomotion", designs="", num_envs=4, num_steps=8, max_updates=2, hidden_sizes=(32, 32),
                    num_delegates=2, checkpoint_every=1, torch_threads=1, seed=0)
@@ -28,15 +27,16 @@ def tiny_policy(tmp_path_factory):
     trainer.close()
     out = tmp_path_factory.mktemp("exported")
     export_checkpoint(trainer.state(), out)
-    return load_policy(str(out))
+    return out
 
 
 def test_check_is_legs_eval_on_the_same_episodes(tiny_policy, tmp_path):
-    leg = DesignSet.example().legs[0]
-    pairs = [(tuple(map(float, leg.design.as_array())), tuple(map(float, leg.shape.as_array())))]
-    record = run_eval_check(tiny_policy, pairs, CHECK, threads=1)
-    result = evaluate(pairs, tiny_policy, tmp_path / "eval", CHECK.settings(), workers=1, threads=1,
-                      progress_stream=None)
+    """The check's record against curate's evaluate() run in-process with the same settings."""
+    from curate.evaluate import design_pairs
+    record = run_eval_check(tiny_policy, tmp_path / "check", CHECK)
+    settings = EvalSettings(vx_cells=(-1, 1), wz_cells=(0, 0), seed=0, num_envs=16)
+    result = evaluate(design_pairs(CHECK.designs), load_policy(str(tiny_policy)), tmp_path / "eval", settings,
+                      workers=1, threads=1, progress_stream=None)
     assert record["cells"] == len(result.cells) >= 2
     assert record["episodes"] == sum(c.episodes for c in result.cells)
     assert record["feasible_cells"] == sum(c.feasible for c in result.cells)
@@ -45,6 +45,8 @@ def test_check_is_legs_eval_on_the_same_episodes(tiny_policy, tmp_path):
     assert record["sum_m_wz"] == pytest.approx(float(table.column("m_wz").sum()))
     assert record["mean_score"] == pytest.approx(sum(c.score for c in result.cells) / len(result.cells))
     assert set(record["errors"]) == {"1,0", "2,0", "3,0", "1,1"} and record["errors"]["2,0"]["cells"] == 0
+    assert CHECK.command("P", "O")[3:] == ["eval", "P", "--designs", "space:1", "--out", "O", "--vx-cells", "-1",
+                                           "1", "--wz-cells", "0", "0", "--seed", "0", "--envs", "16"]
 
 
 def test_bad_check_settings_are_refused():
