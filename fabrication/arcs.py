@@ -97,24 +97,22 @@ def ring_to_bulges(ring: np.ndarray, tol: float) -> list[tuple[float, float, flo
 
 
 def bulge_arc(p0, p1, bulge: float):
-    """Centre, radius, start angle and sweep of the arc from p0 to p1 with a bulge."""
-    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    """Centre, radius, start angle and signed sweep (radians) of the arc from p0 to p1 with a bulge
+    (ezdxf.math.bulge_to_arc, which gives the counter-clockwise arc; a negative bulge runs it back)."""
+    from ezdxf.math import bulge_to_arc
+
     sweep = 4.0 * math.atan(bulge)
-    chord = np.linalg.norm(p1 - p0)
-    r = chord / (2.0 * abs(math.sin(sweep / 2.0)))
-    mid = (p0 + p1) / 2.0
-    normal = np.array([-(p1 - p0)[1], (p1 - p0)[0]]) / chord
-    h = r * math.cos(sweep / 2.0)
-    centre = mid + normal * h * (1.0 if bulge > 0 else -1.0) * (1.0 if abs(sweep) <= math.pi else 1.0)
-    # for |sweep| > pi, cos(sweep/2) < 0 flips the centre to the far side automatically
-    return centre, r, math.atan2(p0[1] - centre[1], p0[0] - centre[0]), sweep
+    centre, a_start, _, r = bulge_to_arc(p0, p1, bulge)
+    start = a_start if bulge > 0 else math.atan2(p0[1] - centre.y, p0[0] - centre.x)
+    return np.array([centre.x, centre.y]), float(r), float(start), sweep
 
 
-def flatten(vertices, segments_per_radian: float = 12.0) -> np.ndarray:
-    """Closed (N, 2) polyline of an (x, y, bulge) loop, arcs sampled (for previews and checks)."""
+def flatten(vertices, segments_per_radian: float = 12.0, closed: bool = True) -> np.ndarray:
+    """(N, 2) polyline of an (x, y, bulge) path, arcs sampled (for previews and checks); a closed
+    path repeats its first point at the end."""
     out = []
     n = len(vertices)
-    for i in range(n):
+    for i in range(n if closed else n - 1):
         x0, y0, b = vertices[i]
         x1, y1, _ = vertices[(i + 1) % n]
         out.append((x0, y0))
@@ -124,7 +122,7 @@ def flatten(vertices, segments_per_radian: float = 12.0) -> np.ndarray:
             for t in np.linspace(0, 1, m + 1)[1:-1]:
                 a = a0 + sweep * t
                 out.append((c[0] + r * math.cos(a), c[1] + r * math.sin(a)))
-    out.append(out[0])
+    out.append(out[0] if closed else tuple(vertices[-1][:2]))
     return np.asarray(out)
 
 

@@ -57,8 +57,8 @@ def registration_items(cfg, n_pins: int) -> list[CatalogueItem]:
     d = cfg.pin_diameter_m * 1e3
     return [CatalogueItem("Dowel pins", f"steel dowel pin Ø{d:g} mm x {cfg.dowel_length_m * 1e3:g} mm (ISO 2338 m6), "
                           f"{n_pins} per jig", 0.0, "piece", 1.0, "Structures"),
-            CatalogueItem("Jig plate", f"{cfg.jig_thickness_m * 1e3:g} mm plywood, MDF or acrylic (not fiberglass), "
-                          "cut from jig.dxf", 0.0, "plate", 1.0, "Structures")]
+            CatalogueItem("Jig plate", f"{cfg.jig_thickness_m * 1e3:g} mm plywood or MDF (not acrylic: the dowels' press "
+                          "fit cracks it; not fiberglass), cut from jig.dxf", 0.0, "plate", 1.0, "Structures")]
 
 
 @dataclass(frozen=True)
@@ -68,6 +68,7 @@ class BomLine:
     quantity: float  # in units of the item (fraction of a sheet/roll/spool)
     for_legs: bool
     basis: str
+    order: str = ""  # what to buy, from the stock nesting (stock.md): "1 sheet", "1 roll"
 
     @property
     def total_usd(self) -> float:
@@ -100,26 +101,29 @@ class Bom:
     def csv(self) -> str:
         out = io.StringIO()
         w = csv.writer(out, lineterminator="\n")
-        w.writerow(["part", "details", "unit_cost_usd", "quantity", "unit", "total_usd", "category", "for_legs", "basis"])
+        w.writerow(["part", "details", "unit_cost_usd", "quantity", "unit", "total_usd", "category", "for_legs", "basis",
+                    "order"])
         for l in self.lines:
             w.writerow([l.item.part, l.item.details, f"{l.item.unit_cost_usd:.2f}", f"{l.quantity:.6f}", l.item.unit,
-                        f"{l.total_usd:.2f}", l.item.category, "yes" if l.for_legs else "no", l.basis])
-        w.writerow(["Total", "", "", "", "", f"{self.total_usd:.2f}", "", "", ""])
+                        f"{l.total_usd:.2f}", l.item.category, "yes" if l.for_legs else "no", l.basis, l.order])
+        w.writerow(["Total", "", "", "", "", f"{self.total_usd:.2f}", "", "", "", ""])
         w.writerow(["Legs", f"{self.copies} legs", "", "", "", f"{self.legs_usd:.2f}", "", "yes",
-                    f"{self.legs_share * 100:.2f}% of the total"])
+                    f"{self.legs_share * 100:.2f}% of the total", ""])
         return out.getvalue()
 
     def markdown(self, title: str = "Bill of materials") -> str:
         rows = [f"# {title}", "",
                 "Prices: paper Table 6 (US vendors, Dec 23rd 2024, no tax or shipping). Sheet quantities are "
-                "the cut panel's area (parts, moats, support web and pin margins) as a fraction of one stock sheet.",
-                "", "| part | details | unit cost | quantity | total | category | legs | basis |",
-                "|---|---|---:|---:|---:|---|---|---|"]
+                "the cut panel's area (parts, moats, support web and pin margins) as a fraction of one stock sheet "
+                "(the paper's way of counting the legs' share); *order* is what to buy, from the blanks nested on "
+                "whole sheets and rolls (stock.md).",
+                "", "| part | details | unit cost | quantity | total | category | legs | basis | order |",
+                "|---|---|---:|---:|---:|---|---|---|---|"]
         for l in self.lines:
             cost = f"{l.item.unit_cost_usd:.2f}" if l.item.unit_cost_usd > 0 else "not priced"
             rows.append(f"| {l.item.part} | {l.item.details} | {cost} | {l.quantity:.4f} {l.item.unit} | "
-                        f"{l.total_usd:.2f} | {l.item.category} | {'yes' if l.for_legs else ''} | {l.basis} |")
-        rows.append(f"| **Total** | | | | **{self.total_usd:.2f}** | | | |")
+                        f"{l.total_usd:.2f} | {l.item.category} | {'yes' if l.for_legs else ''} | {l.basis} | {l.order} |")
+        rows.append(f"| **Total** | | | | **{self.total_usd:.2f}** | | | | |")
         rows += ["", "| category | total (USD) | share |", "|---|---:|---:|"]
         for cat, v in self.by_category().items():
             rows.append(f"| {cat} | {v:.2f} | {v / self.total_usd * 100:.1f}% |")
@@ -128,8 +132,21 @@ class Bom:
         return "\n".join(rows)
 
 
-def build_bom(layout, printed_mass_kg_per_leg: float) -> Bom:
-    """Quantities for this design from the nested panel and the printed parts."""
+def _order(stock, layer) -> str:
+    """Whole sheets (rolls) of a layer's stock the nesting uses, with the stock sheets' files."""
+    if stock is None:
+        return ""
+    from .stock import stock_key
+
+    key = stock_key(layer)
+    n = stock.units(key)
+    unit = next(k.unit for k in stock.kinds() if k.key == key)
+    return f"{n} {unit}{'s' if n != 1 else ''} (stock.md)"
+
+
+def build_bom(layout, printed_mass_kg_per_leg: float, stock=None) -> Bom:
+    """Quantities for this design from the nested panel and the printed parts; `stock` (a
+    fabrication.stock.StockPlan) adds the whole sheets and rolls to order."""
     W, H = layout.panel_size_m
     panel = W * H
     copies = layout.cfg.copies
@@ -149,15 +166,18 @@ def build_bom(layout, printed_mass_kg_per_leg: float) -> Bom:
             continue
         lines.append(BomLine(s.name, item, panel / item.stock_amount, True,
                              f"panel {W * 1e3:.0f} x {H * 1e3:.0f} mm" +
-                             (" (stiffeners and femur plates)" if s.name == stack.stiffener.name else "")))
+                             (" (stiffeners and femur plates)" if s.name == stack.stiffener.name else ""),
+                             _order(stock, s.layer)))
         if s.name == stack.stiffener.name:
             lx, ly, n = BODY_PLATES_M
             plates = (lx + 2 * m) * (n * ly + (n + 1) * m)
             lines.append(BomLine(s.name + "_body", item, plates / item.stock_amount, False,
-                                 f"{n} body plates {lx * 1e3:.1f} x {ly * 1e3:.0f} mm with margins (body_plates.dxf)"))
+                                 f"{n} body plates {lx * 1e3:.1f} x {ly * 1e3:.0f} mm with margins (body_plates.dxf)",
+                                 "on the stiffener's sheets"))
     for item, names in adhesive_films.items():
+        layer = next(s.layer for s in layout.sheets if s.name == names[0])
         lines.append(BomLine("adhesive", item, len(names) * panel / item.stock_amount, True,
-                             f"{len(names)} films of the panel"))
+                             f"{len(names)} films of the panel", _order(stock, layer)))
     pins, jig = registration_items(layout.cfg, len(layout.pins))
     lines.append(BomLine("dowel_pins", pins, float(len(layout.pins)), True,
                          "release-cut registration (plan.md); not priced in the paper"))

@@ -4,9 +4,15 @@ from __future__ import annotations
 
 import math
 
+from shapely.geometry import Point, Polygon
+
+from laminate.layers import pieces
+
 from .files import operation_rgb
 from .holes import HOLE_TABLE
-from .sheet import OPERATIONS, RELEASE_OPERATIONS
+from .lamination import lamination_for
+from .laser import layer_name
+from .sheet import JIG_BORDER_M, OPERATIONS, RELEASE_OPERATIONS
 
 FUME_WARNING = (
     "> **WARNING - fiberglass fumes.** Laser cutting fiberglass (G10/FR4, glass fibre in epoxy) gives off "
@@ -19,15 +25,94 @@ TIMES_H = {"cut four legs of one design": 2.0, "assemble four legs": 2.0, "swap 
            "print the robot's printed parts": 6.0}
 
 
-def _stack_section(stack) -> list[str]:
+def _stack_section(layout) -> list[str]:
+    stack = layout.parts.stack
     L = ["## Material stack", "",
          f"Cut from {stack.describe()}. These thicknesses are the ones the leg model, the PRBM springs, the hinge "
          "gaps and the masses were computed with, and the stock the BOM orders; a sheet of another thickness "
          "changes the springs by the cube of the ratio. Choose another stack with `--stack` (and solve the leg "
-         "for it).", "", "| # | layer | material | thickness | stock |", "|---|---|---|---:|---|"]
-    for i, lay in enumerate(stack.core + (stack.stiffener,), start=1):
+         "for it). The numbers are the cut files' (`NN_<layer>.dxf`), bottom (1) to top.", "",
+         "| # | layer | material | thickness | stock | price |", "|---|---|---|---:|---|---|"]
+    for s in layout.sheets:
+        lay = s.layer
         stock = f"{lay.stock.name}: {lay.stock.vendor_part}" if lay.stock else "(none given)"
-        L.append(f"| {i} | {lay.name} | {lay.material.name} | {lay.thickness_m * 1e3:.3f} mm | {stock} |")
+        price = (f"{lay.stock.unit_cost_usd:.2f} USD per {lay.stock.unit}" +
+                 (f" ({lay.stock.price_note})" if lay.stock.price_note else "")) if lay.stock else ""
+        L.append(f"| {s.index + 1} | {lay.name} | {lay.material.name} | {lay.thickness_m * 1e3:.3f} mm | {stock} | "
+                 f"{price} |")
+    return L + [""]
+
+
+def _settings_section(layout, jig_settings, lamination, jig_w, jig_h) -> list[str]:
+    """The laser settings in cut order (each DXF layer's name is operation-setting)."""
+    prof = layout.profile
+    L = ["## Laser settings in cut order", "",
+         f"Laser profile `{prof.source}` ({prof.machine}; `--laser FILE.toml` for your machine's). Each cut file's "
+         "DXF layers are named `OPERATION-SETTING`: map every layer to its setting in the laser program, and run "
+         "them top to bottom (engraving first, inner holes before outlines, so nothing has moved when its outline is "
+         "cut). Kerf: each layer is compensated for its own setting's kerf" +
+         (f" (overridden: {layout.cfg.kerf_m * 1e3:g} mm everywhere, `--kerf-mm`)" if layout.cfg.kerf_m is not None
+          else "") + ". These are starting values: confirm each with a test cut on scrap of the same sheet.", "",
+         "| file | DXF layer | power | speed | freq. | passes | focus below top | kerf |",
+         "|---|---|---:|---:|---:|---:|---:|---:|"]
+
+    def row(file, op, st, kerf=None):
+        kerf = st.kerf_m if kerf is None else kerf
+        L.append(f"| `{file}` | `{layer_name(op, st)}` | {st.power_pct:g} % | {st.speed_pct:g} % | "
+                 f"{st.frequency_pct:g} % | {st.passes} | {st.focus_offset_m * 1e3:g} mm | {kerf * 1e3:g} mm |")
+
+    jig_cut, jig_mark = jig_settings
+    row("jig.dxf", "ENGRAVE_LABEL", jig_mark)
+    row("jig.dxf", "MARK_PANEL", jig_mark)
+    row("jig.dxf", "CUT_PINS", jig_cut, layout.cfg.kerf_for(jig_cut))
+    for s in layout.sheets:
+        f = f"{s.index + 1:02d}_{s.name}.dxf"
+        for op in OPERATIONS:
+            if s.ops.get(op):
+                row(f, op, s.mark_setting if op.startswith("ENGRAVE") else s.cut_setting,
+                    None if op.startswith("ENGRAVE") else s.kerf_m)
+    row("release.dxf", "RELEASE", layout.release_setting, layout.release_kerf_m)
+    rs = layout.release_setting
+    top = layout.cfg.jig_thickness_m + layout.stack_thickness_m
+    L += ["", f"**Release cut focus**: the laminated panel ({layout.stack_thickness_m * 1e3:.2f} mm) lies on the "
+          f"{layout.cfg.jig_thickness_m * 1e3:g} mm jig, so its top is {top * 1e3:.1f} mm above the bed: focus on the "
+          f"panel's top surface (not on the bed, not on the jig), then lower the focus {rs.focus_offset_m * 1e3:g} mm "
+          f"into the stack ({rs.passes} passes at {rs.power_pct:g} % power, {rs.speed_pct:g} % speed). Every layer "
+          "file is focused on its own sheet's top surface plus the offset in the table.", ""]
+    return L
+
+
+def _lamination_section(layout, lamination) -> list[str]:
+    L = ["## Lamination", ""]
+    adhesive = next((s.layer for s in layout.sheets if s.layer.material.role == "adhesive"), None)
+    name = adhesive.stock.vendor_part if adhesive is not None and adhesive.stock else "the adhesive"
+    if lamination is None:
+        L += [f"No lamination settings are known for {name}: take temperature, pressure and time from its datasheet.",
+              ""]
+    else:
+        L += [f"Adhesive {name}: {lamination.describe(layout.stack_thickness_m)}. Source: {lamination.source}. "
+              "Put release paper (silicone or PTFE) on both faces of the stack so no adhesive squeezed through a "
+              "window bonds it to the press.", ""]
+    return L
+
+
+def _grain_section(layout, prbm, prbm_crosswise) -> list[str]:
+    fg = [s for s in layout.sheets if s.layer.material.name == "fiberglass"]
+    L = ["## Grain direction", "",
+         "Lay every fibreglass sheet (" + ", ".join(f"layer {s.index + 1} {s.name}" for s in fg) +
+         ") with its lengthwise (warp) direction, as the supplier marks it, along the files' x axis: the engraved "
+         "arrow marked GRAIN in each fibreglass layer's margin points along it. Why: every strip is nested along x, "
+         "so the springs bend along the sheet's length, where G10/FR4 is stronger."]
+    mat = fg[0].layer.material if fg else None
+    if mat is not None and mat.lengthwise_flexural_strength_pa is not None and prbm_crosswise is not None:
+        def sf(rep):
+            return {f.name: f.safety_factor for f in rep.flexures if f.counts}
+
+        a, b = sf(prbm), sf(prbm_crosswise)
+        L[-1] += (f" Flexural strength {mat.lengthwise_flexural_strength_pa / 1e6:.0f} MPa lengthwise against "
+                  f"{mat.flexural_strength_pa / 1e6:.0f} MPa crosswise; this design's safety factors lengthwise / "
+                  "crosswise: " + ", ".join(f"{k} {a[k]:.2f} / {b[k]:.2f}" for k in a if k in b) +
+                  f" (required {prbm.limits.min_safety_factor:g}).")
     return L + [""]
 
 
@@ -45,6 +130,11 @@ def _flexure_section(prbm, accepted: bool, loads_given: bool) -> list[str]:
     return L
 
 
+def _has_hole(geom, pt) -> bool:
+    """Whether a layer's material surrounds `pt` but is cut away there (a hole through that layer)."""
+    return any(Polygon(p.exterior).contains(pt) and not p.contains(pt) for p in pieces(geom))
+
+
 def _holes_section(printed, layout) -> list[str]:
     L = ["## Hole sizes", "", "Every printed hole is sized by its purpose from one table (printed holes come out "
          "0.1 to 0.2 mm small on FDM printers; ream a clearance hole with a 2.4 mm drill if a screw binds):", "",
@@ -55,67 +145,109 @@ def _holes_section(printed, layout) -> list[str]:
     for p in printed:
         for what, key, n in p.holes:
             L.append(f"| {p.name} | {what} | {HOLE_TABLE[key].purpose} | {HOLE_TABLE[key].diameter_m * 1e3:.2f} | {n} |")
-    d = layout.parts.config.screw_hole_d_m * 1e3
-    L += ["", f"Laminate screw holes are laser cut Ø{d:.2f} mm (M2 clearance); the alignment pin holes "
-          f"Ø{layout.cfg.pin_diameter_m * 1e3:g} mm (a close slip fit on Ø{layout.cfg.pin_diameter_m * 1e3:g} mm "
-          "dowels).", ""]
+    L += ["", "Laser-cut holes in the laminate (per leg; kerf compensated to the size given, through the layers "
+          "listed):", "", "| part | holes | Ø mm | count | through layers |", "|---|---|---:|---:|---|"]
+    for part in layout.parts.parts:
+        lam = dict(part.laminate.items())
+        groups: dict = {}
+        for h in part.holes:
+            base = h.name.rstrip("0123456789").rstrip("_")
+            pt = Point(h.center)
+            layers = tuple(s.name for s in layout.sheets if _has_hole(lam[s.name], pt))
+            groups.setdefault((base, round(h.diameter_m * 1e6), layers), []).append(h)
+        for (base, d_um, layers), hs in groups.items():
+            L.append(f"| {part.name} | {base} | {d_um / 1e3:.2f} | {len(hs)} | {', '.join(layers)} |")
+    cfg = layout.cfg
+    d = cfg.pin_diameter_m * 1e3
+    L += ["", f"Alignment pin holes: Ø{cfg.pin_hole_d_m * 1e3:.2f} mm in every layer, a close slip fit on Ø{d:g} mm "
+          f"ISO 2338 m6 dowels (5.004 to 5.012 mm: {cfg.pin_hole_d_m * 1e3 - 5.012:.3f} to "
+          f"{cfg.pin_hole_d_m * 1e3 - 5.004:.3f} mm clearance), so the layers drop over the dowels and lift off again. "
+          f"The jig's holes are Ø{HOLE_TABLE['dowel_press'].diameter_m * 1e3:.2f} mm, a press fit in plywood or MDF "
+          "(not acrylic: a press fit cracks it).", ""]
     return L
 
 
 def plan_markdown(leg, layout, bom, printed, prbm, files, label: str, accepted: bool = False,
-                  loads_given: bool = False) -> str:
+                  loads_given: bool = False, stock=None, jig_settings=None, prbm_crosswise=None) -> str:
     cfg = layout.cfg
     W, H = layout.panel_size_m
     copies = cfg.copies
     pins = layout.pins
+    prof = layout.profile
+    lamination = lamination_for(layout.parts.layers)
+    jw, jh = layout.jig_size_m
+    kerfs = sorted({round(s.kerf_m * 1e3, 4) for s in layout.sheets})
     L = [f"# Fabrication plan: {label}", "", FUME_WARNING, "",
          f"Design {label}: {cfg.legs} legs" + (f" + {cfg.spares} spare(s)" if cfg.spares else "") +
-         f" of one design, nested on one {W * 1e3:.0f} x {H * 1e3:.0f} mm panel (sheet "
-         f"{cfg.sheet_width_m * 1e3:.0f} x {cfg.sheet_height_m * 1e3:.0f} mm). Kerf compensated for "
-         f"{cfg.kerf_m * 1e3:g} mm; all cut files are in millimetres.", ""]
+         f" of one design, nested on one {W * 1e3:.0f} x {H * 1e3:.0f} mm panel (laser bed "
+         f"{cfg.sheet_width_m * 1e3:.0f} x {cfg.sheet_height_m * 1e3:.0f} mm). Kerf compensated per layer ("
+         + ", ".join(f"{k:g}" for k in kerfs) + " mm, see the laser settings); all cut files are in millimetres.", ""]
     if not prbm.ok:
         L += [("> **Flexure check flags accepted (`--accept-flags`)**: " if accepted else "> **Flexure check flags**: ")
               + " / ".join(prbm.flag_lines()), ""]
-    L += _stack_section(layout.parts.stack)
+    L += _stack_section(layout)
+    if stock is not None:
+        L += ["## Stock and blanks", "",
+              "What to order and which blank comes from where: `stock.md` and one `sheet_NN_*.dxf` per stock sheet "
+              "(sheet outline `REF_SHEET`, not cut; blanks `CUT_BLANK`, each with its name engraved).", "",
+              "| stock | order | blanks |", "|---|---:|---:|"]
+        for k in stock.kinds():
+            n = stock.units(k.key)
+            L.append(f"| {k.key} ({k.width_m * 1e3:.0f} x {k.length_m * 1e3:.0f} mm {k.unit}) | {n} {k.unit}"
+                     f"{'s' if n != 1 else ''} | {sum(len(s.blanks) for s in stock.sheets if s.kind.key == k.key)} |")
+        L.append("")
     L += [
          "## Machines", "",
-         "- Laser: Epilog Fusion M2 40 CO2 (bed 1016 x 711 mm; check your unit's manual). Set power and speed "
-         "per material from a test cut on scrap; the files carry geometry only.",
+         f"- Laser: {prof.machine} (bed {prof.bed_m[0] * 1e3:.0f} x {prof.bed_m[1] * 1e3:.0f} mm; check your unit's "
+         "manual). Power, speed, passes, focus and kerf per material: the laser settings below.",
          "- Printer: Ultimaker 3, PLA 2.85 mm (any FDM printer works; STL and 3MF are in mm).",
-         "- Heat press or laminator for the heat-activated adhesive (use the adhesive's datasheet).", "",
-         "## Files", "", "| file | role |", "|---|---|"]
+         "- Heat press or laminator for the heat-activated adhesive (settings under Lamination).", ""]
+    if jig_settings is not None:
+        L += _settings_section(layout, jig_settings, lamination, jw, jh)
+    L += _lamination_section(layout, lamination)
+    L += _grain_section(layout, prbm, prbm_crosswise)
+    L += ["## Files", "", "| file | role |", "|---|---|"]
     L += [f"| `{f.path}` | {f.role} |" for f in files]
     L += ["", "## Steps", "",
           "1. **Print** the parts (one set per leg):", ""]
     for p in printed:
         L.append(f"   - `{p.name}` x {copies}: {p.description}; {p.volume_m3 * 1e9:.0f} mm³, {p.mass_kg * 1e3:.1f} g PLA")
+    b = JIG_BORDER_M * 1e3
     L += ["", "   The knee bracket, knee horn adapter and foot follow this design's angles; print them per design.", "",
-          f"2. **Jig plate** (registration for the release cut): fix a {cfg.jig_thickness_m * 1e3:g} mm plywood, "
-          f"MDF or acrylic plate of at least {W * 1e3 + 10:.0f} x {H * 1e3 + 10:.0f} mm on the laser bed and cut "
-          f"`jig.dxf`. Leave the plate where it is until the release cut is done. Press {len(pins)} Ø"
+          f"2. **Jig plate** (registration for the release cut): fix a {cfg.jig_thickness_m * 1e3:g} mm plywood or MDF "
+          f"plate (not acrylic: the dowels' press fit cracks it) of at least {jw * 1e3:.0f} x {jh * 1e3:.0f} mm on "
+          f"the laser bed, covering the files' coordinates from ({-b:g}, {-b:g}) to ({W * 1e3 + b:.0f}, "
+          f"{H * 1e3 + b:.0f}) mm, and cut `jig.dxf` with the job origin where you will keep it for the release cut. "
+          "It cuts only the dowel holes and marks the panel's outline (`MARK_PANEL`, an engrave setting: never cut it, "
+          f"the plate must stay one piece). Leave the plate where it is until the release cut is done. Press {len(pins)} Ø"
           f"{cfg.pin_diameter_m * 1e3:g} x {cfg.dowel_length_m * 1e3:g} mm dowel pins into its "
           f"Ø{HOLE_TABLE['dowel_press'].diameter_m * 1e3:.2f} mm holes at " +
           ", ".join(f"({x * 1e3:.1f}, {y * 1e3:.1f})" for x, y in pins) + " mm (panel corner = file origin).", "",
           "3. **Laser cut** every layer file `NN_<layer>.dxf` (or the `.svg`; its colours are the DXF's) and "
-          "`body_plates.dxf` on the stiffener sheet. **Lay every fiberglass sheet with its lengthwise (warp) "
-          "direction, as the supplier marks it, along the files' x axis**: every strip is nested along x, and the "
-          "flexure check counts on the sheet's lengthwise flexural strength. Run the operations in this order (one "
-          "DXF layer and colour each):", ""]
+          "`body_plates.dxf` on the stiffener sheet, each from its blank (stock.md). **Shift the job origin off the "
+          f"jig for the layers** (for example {jw * 1e3 + 10:.0f} mm to the right of the jig's origin, or cut them on "
+          "another machine): the jig and its standing dowels occupy the jig's place. Only the release cut goes back to "
+          "the jig's origin. Lay every fibreglass sheet with its lengthwise direction along x (Grain direction "
+          "above). Run each file's DXF layers in the order of the laser-settings table (one layer and colour per "
+          "operation):", ""]
     for op, aci in OPERATIONS.items():
         L.append(f"   - `{op}` (colour {aci}, RGB {operation_rgb(aci)})")
-    L += ["", "   | # | layer | material | thickness | cut length |", "   |---|---|---|---:|---:|"]
+    L += ["", "   | # | layer | material | thickness | cut setting | kerf | cut length |",
+          "   |---|---|---|---:|---|---:|---:|"]
     for s in layout.sheets:
         L.append(f"   | {s.index + 1} | {s.name} | {s.layer.material.name} | {s.layer.thickness_m * 1e3:.3g} mm | "
-                 f"{s.cut_length_m():.2f} m |")
+                 f"{s.cut_setting.name} | {s.kerf_m * 1e3:g} mm | {s.cut_length_m():.2f} m |")
     L += ["", "4. **Weed** each layer before stacking: every scrap piece (the moat round each part, hinge gaps, "
           "windows where a layer has no material, holes) is bounded by a closed cut and must come out now; "
           "the parts stay on their support tabs. Nothing may be left under an adhesive film.", "",
           "5. **Stack and laminate**: put the layers over the dowels in order 1 (bottom) to "
           f"{len(layout.sheets)} (top); the tick notches along the top edge step one place per layer and the "
           "odd pin only fits one way. Tack the stack together with heat-resistant tape, lift it off the dowels and "
-          "laminate it with heat and pressure (the jig stays on the laser bed).", "",
+          "laminate it (Lamination above; the jig stays on the laser bed).", "",
           f"6. **Release cut**: drop the laminated panel back over the dowels of the jig (its pin holes register it "
-          f"to the cut files' coordinates) and cut `release.dxf`, operation `RELEASE` only: it cuts all "
+          f"to the cut files' coordinates), set the job origin back to the jig's, refocus on the panel's top "
+          f"({(cfg.jig_thickness_m + layout.stack_thickness_m) * 1e3:.1f} mm above the bed, then "
+          f"{layout.release_setting.focus_offset_m * 1e3:g} mm lower) and cut `release.dxf`, operation `RELEASE` only: it cuts all "
           f"{len(layout.release_ops['RELEASE'])} support tabs through the stack and frees the parts. Leave "
           f"`PINS` (colour {RELEASE_OPERATIONS['PINS']}) off while the steel dowels are in: it traces the pin holes "
           "to check the alignment with the laser's pointer.", "",
@@ -138,7 +270,8 @@ def plan_markdown(leg, layout, bom, printed, prbm, files, label: str, accepted: 
     L += [f"| {k} | {v:g} |" for k, v in TIMES_H.items()]
     total_cut = sum(s.cut_length_m() for s in layout.sheets)
     L += ["", f"This panel's layers total {total_cut:.1f} m of cut path plus "
-              f"{sum(len(s.ops['ENGRAVE_LABEL']) for s in layout.sheets)} label strokes.", "",
+              f"{sum(len(s.ops['ENGRAVE_LABEL']) + len(s.ops['ENGRAVE_PARTS']) for s in layout.sheets)} engraved "
+              f"strokes ({len(layout.labels)} part and hinge labels on the parts).", "",
           ] + _flexure_section(prbm, accepted, loads_given) + _holes_section(printed, layout) + [
           "## Body plates", "", "`body_plates.dxf`: the robot's top and bottom plate (130.5 x 30 mm, from the "
           f"{layout.parts.stack.stiffener.thickness_m * 1e3:.3g} mm stiffener sheet) with the hip servos' footprints "

@@ -25,7 +25,7 @@ BODY_PLATE_M = (0.1305, 0.030)  # docs/robot-and-simulation.md
 BODY_PLATE_NAMES = ("top plate", "bottom plate")
 HIP_SERVO_FOOTPRINTS_M = tuple(((sx * 0.0575, sy * 0.0115), (0.034, 0.023)) for sx in (1, -1) for sy in (1, -1))
 PLATE_OPERATIONS = {"ENGRAVE_LABEL": 7, "CUT_INNER": 3, "CUT_OUTER": 1}
-JIG_OPERATIONS = {"ENGRAVE_LABEL": 7, "CUT_PINS": 4, "CUT_PANEL": 6}
+JIG_OPERATIONS = {"ENGRAVE_LABEL": 7, "MARK_PANEL": 2, "CUT_PINS": 4}
 
 
 @dataclass(frozen=True)
@@ -37,10 +37,10 @@ class PlateSheet:
     height_m: float
 
 
-def body_plates(cfg, label: str = "") -> PlateSheet:
+def body_plates(cfg, label: str = "", kerf_m: float = 0.0) -> PlateSheet:
     """Both body plates side by side on one strip of the stiffener sheet, kerf compensated."""
     lx, ly = BODY_PLATE_M
-    m, k2 = cfg.margin_m, cfg.kerf_m / 2
+    m, k2 = cfg.margin_m, kerf_m / 2
     n = len(BODY_PLATE_NAMES)
     W, H = lx + 2 * m, n * ly + (n + 1) * m
     ops = {op: [] for op in PLATE_OPERATIONS}
@@ -58,12 +58,12 @@ def body_plates(cfg, label: str = "") -> PlateSheet:
     return PlateSheet({k: tuple(v) for k, v in ops.items()}, W, H)
 
 
-def jig_plate(layout, label: str = "") -> PlateSheet:
-    """The panel-sized jig with press holes for the dowels at the panel's pin centres."""
+def jig_plate(layout, label: str = "", kerf_m: float = 0.0) -> PlateSheet:
+    """The jig: press holes for the dowels at the panel's pin centres, the panel's outline marked."""
     W, H = layout.panel_size_m
-    k2 = layout.cfg.kerf_m / 2
+    k2 = kerf_m / 2
     ops = {op: [] for op in JIG_OPERATIONS}
-    ops["CUT_PANEL"] = _rings(box(0.0, 0.0, W, H).buffer(k2, join_style="mitre"))[0]
+    ops["MARK_PANEL"] = _rings(box(0.0, 0.0, W, H))[0]  # where the panel goes: marked with the engrave setting
     holes = shapely.union_all([Point(c).buffer(hole_d("dowel_press") / 2 - k2, quad_segs=16) for c in layout.pins])
     ops["CUT_PINS"] = [r[::-1] for r in _rings(holes)[0]]
     m = layout.cfg.margin_m

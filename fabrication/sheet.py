@@ -6,7 +6,11 @@ so each piece of each layer hangs in its sheet until the release cut, and every 
 (moats, hinge gaps, windows where a layer has no material, holes) is bounded by a closed cut
 and falls out before lamination. The release cut removes the tabs through the laminated
 stack. Paths are kerf compensated by dilating the kept material by half the kerf (outer
-profiles grow, holes shrink). All geometry in metres, panel origin at the sheet's corner.
+profiles grow, holes shrink), each layer with its own material's kerf from the laser profile.
+Engraved (single-stroke) marks: each layer's label and, on fibreglass, the grain arrow in the
+margin; each part's segment names and hinge letters inside the part, on the topmost layer there
+(what stays visible on the laminate's top face). All geometry in metres, panel origin at the
+sheet's corner.
 """
 
 from __future__ import annotations
@@ -24,11 +28,14 @@ from laminate.layers import Laminate, apply_affine, pieces, polygonal
 from laminate.parts import LegParts
 
 from .config import FabConfig
+from .labels import grain_arrow, grain_arrow_width, label_region, place_text, stroke_text
+from .laser import LaserProfile, LaserSetting, load_profile
 from .nest import Nest, nest_parts
 
 # Operation layers of the cut files, in cutting order, with distinct non-zero ACI colours.
 OPERATIONS = {
-    "ENGRAVE_LABEL": 7,  # vector engrave: layer label (black/white)
+    "ENGRAVE_LABEL": 7,  # vector engrave: layer label and grain arrow in the margin (black/white)
+    "ENGRAVE_PARTS": 5,  # vector engrave: part names and hinge letters inside the parts (blue)
     "CUT_INNER": 3,  # holes inside parts (green), cut before the outlines so nothing shifts
     "CUT_PINS": 4,  # alignment pin holes (cyan)
     "CUT_OUTER": 1,  # part outlines with their moats, tabs left standing (red)
@@ -36,6 +43,8 @@ OPERATIONS = {
 }
 RELEASE_OPERATIONS = {"RELEASE": 1, "PINS": 4}  # pins are through already: re-cutting them aligns, removes nothing
 _EPS_AREA = 1e-10  # m² (0.0001 mm²)
+JIG_BORDER_M = 5e-3  # the jig plate reaches this far beyond the panel on every side
+GRAIN_ARROW_M = 14e-3
 
 
 @dataclass(frozen=True)
@@ -73,7 +82,10 @@ class SheetLayer:
     layer: object  # laminate.materials.Layer
     material: BaseGeometry  # the parts' material on this layer
     kept: BaseGeometry  # web + tabs + material, before kerf
-    ops: dict  # operation -> tuple of closed rings ((N, 2) arrays, metres, kerf compensated)
+    ops: dict  # operation -> tuple of closed rings ((N, 2) arrays, metres, kerf compensated); engraving: strokes
+    cut_setting: LaserSetting = None
+    mark_setting: LaserSetting = None
+    kerf_m: float = 0.0  # what this layer's cuts are compensated for
 
     @property
     def name(self) -> str:
@@ -95,6 +107,10 @@ class Layout:
     release_ops: dict
     panel: Polygon
     pins: tuple  # pin centres
+    profile: LaserProfile = None
+    release_setting: LaserSetting = None
+    release_kerf_m: float = 0.0
+    labels: tuple = ()  # (part, copy, text, layer) of every engraved part label
 
     @property
     def panel_size_m(self) -> tuple[float, float]:
@@ -102,8 +118,19 @@ class Layout:
 
     @property
     def jig_size_m(self) -> tuple[float, float]:
-        """The jig plate (jig.dxf) is the panel's size: its dowels stand at the panel's pins."""
-        return self.panel_size_m
+        """The jig plate to fix on the bed: the panel and 5 mm all round (its dowels stand at the pins)."""
+        W, H = self.panel_size_m
+        return W + 2 * JIG_BORDER_M, H + 2 * JIG_BORDER_M
+
+    @property
+    def panel_bed_m(self) -> tuple[float, float]:
+        """The laser bed the panel and every blank must fit."""
+        return self.cfg.sheet_width_m, self.cfg.sheet_height_m
+
+    @property
+    def stack_thickness_m(self) -> float:
+        """The laminated panel the release cut goes through."""
+        return sum(s.layer.thickness_m for s in self.sheets)
 
     def sheet(self, name: str) -> SheetLayer:
         return next(s for s in self.sheets if s.name == name)
@@ -162,22 +189,62 @@ def _pins(width: float, height: float, cfg: FabConfig) -> tuple:
 
 
 def _label_rings(text: str, x: float, y: float, height_m: float, max_width_m: float) -> list[np.ndarray]:
-    from matplotlib.font_manager import FontProperties
-    from matplotlib.textpath import TextPath
+    """Single-stroke text with its lower left corner at (x, y), shrunk to `max_width_m` if wider."""
+    return stroke_text(text, x, y, height_m, max_width_m)
 
-    path = TextPath((0, 0), text, size=1.0, prop=FontProperties(family="DejaVu Sans"))
-    ext = path.get_extents()
-    scale = min(height_m, max_width_m / max(ext.width, 1e-9))
-    rings = []
-    for poly in path.to_polygons():
-        pts = np.asarray(poly, dtype=float)
-        if len(pts) < 4:
-            continue
-        pts = (pts - [ext.x0, ext.y0]) * scale + [x, y]
-        if not np.allclose(pts[0], pts[-1]):
-            pts = np.vstack([pts, pts[:1]])
-        rings.append(pts)
-    return rings
+
+def _part_labels(placed, parts_layers, cfg) -> tuple[dict, list]:
+    """Strokes per layer of every part's segment names and hinge letters, and what was placed.
+
+    A label goes on the topmost layer that has the part's material at the label's point (the face
+    seen from above after lamination), at least LABEL_CLEARANCE_M from every edge and hole."""
+    out = {l.name: [] for l in parts_layers}
+    placed_labels = []
+    order = [l.name for l in parts_layers][::-1]  # top first
+
+    def topmost(pp, pt):
+        lam = dict(pp.laminate.items())
+        for name in order:
+            g = lam.get(name)
+            if g is not None and not g.is_empty and g.contains(Point(pt)):
+                return name
+        return None
+
+    for pp in placed:
+        part = pp.part
+        wanted = []  # (text, local point)
+        if part.frame == "leg":
+            fp = part.footprint
+            c = fp.representative_point()
+            wanted.append((f"{part.name} {pp.copy + 1}", (c.x, c.y)))
+        else:
+            width = max(p[1] for _, p in part.joints) * 2
+            for seg in part.segments:
+                if seg.kind == "rigid" or seg.name in ("flap", "base_pad"):
+                    wanted.append((f"{seg.name} {pp.copy + 1}", ((seg.u0 + seg.u1) / 2, width / 2)))
+            for h in part.hinges:
+                off = max(g for _, g in h.gaps_m) / 2 + 2.5e-3
+                for side in (1.0, -1.0):
+                    wanted.append((h.joint, (h.u + side * off, width * 0.25), h.joint))
+        done_hinges = set()
+        for item in wanted:
+            text, local = item[0], item[1]
+            hinge = item[2] if len(item) > 2 else None
+            if hinge is not None and hinge in done_hinges:
+                continue
+            pt = tuple(pp.to_panel(np.array(local)))
+            layer = topmost(pp, pt)
+            if layer is None:
+                continue
+            region = label_region(pp.laminate[layer])
+            strokes = place_text(region, text, pt, search_m=6e-3 if hinge else 25e-3)
+            if strokes is None:
+                continue
+            if hinge is not None:
+                done_hinges.add(hinge)
+            out[layer] += strokes
+            placed_labels.append((part.name, pp.copy, text, layer))
+    return out, placed_labels
 
 
 def _rings(geom: BaseGeometry):
@@ -195,8 +262,18 @@ def _filled(geom: BaseGeometry) -> BaseGeometry:
     return shapely.union_all([Polygon(p.exterior) for p in pieces(geom)])
 
 
-def build_layout(parts: LegParts, cfg: FabConfig, label: str = "") -> Layout:
-    """Nest the parts, then cut every layer; raises InputError if something cannot be made."""
+def build_layout(parts: LegParts, cfg: FabConfig, label: str = "", profile: LaserProfile | None = None) -> Layout:
+    """Nest the parts, then cut every layer with its laser setting's kerf; raises InputError if
+    something cannot be made (or the laser profile has no setting for a layer)."""
+    profile = profile if profile is not None else load_profile()
+    settings = [(profile.setting(l.material.name, l.thickness_m, "cut"),
+                 profile.setting(l.material.name, l.thickness_m, "engrave")) for l in parts.layers]
+    release_setting = profile.setting("laminate", sum(l.thickness_m for l in parts.layers), "cut")
+    for (cut, _), layer in zip(settings + [(release_setting, None)], list(parts.layers) + [None]):
+        k = cfg.kerf_for(cut)
+        if k >= cfg.moat_m / 2:
+            raise InputError(f"--laser {profile.source}: setting {cut.name}'s kerf {k * 1e3:g} mm is too wide for the "
+                             f"{cfg.moat_m * 1e3:g} mm moat")
     nest = nest_parts(parts.parts, cfg)
     W, H = nest.panel_width_m, nest.panel_height_m
     if W > cfg.sheet_width_m + 1e-9 or H > cfg.sheet_height_m + 1e-9:
@@ -222,14 +299,17 @@ def build_layout(parts: LegParts, cfg: FabConfig, label: str = "") -> Layout:
     keepout = shapely.union_all(shapely.buffer(np.array([p.footprint for p in placed]), cfg.moat_m,
                                                join_style="mitre", mitre_limit=10.0))
     pins = _pins(W, H, cfg)
-    pin_discs = shapely.union_all([Point(c).buffer(cfg.pin_diameter_m / 2, quad_segs=16) for c in pins])
+    pin_discs = shapely.union_all([Point(c).buffer(cfg.pin_hole_d_m / 2, quad_segs=16) for c in pins])
     web = panel.difference(keepout)
     inner_zone = outlines.buffer(1e-7)
     shapely.prepare(inner_zone)
     n_layers = len(parts.layers)
-    k2 = cfg.kerf_m / 2
+    part_marks, labels = _part_labels(placed, parts.layers, cfg)
     sheets = []
     for idx, layer in enumerate(parts.layers):
+        cut_setting, mark_setting = settings[idx]
+        kerf = cfg.kerf_for(cut_setting)
+        k2 = kerf / 2
         material = shapely.union_all([p.laminate[layer.name] for p in placed])
         tabs = [s.rectangle(cfg.tab_width_m, -0.2e-3, cfg.moat_m + 0.2e-3) for s in supports if layer.name in s.layers]
         kept = polygonal(shapely.union_all([web, material] + tabs))
@@ -246,7 +326,7 @@ def build_layout(parts: LegParts, cfg: FabConfig, label: str = "") -> Layout:
         shrunk = shapely.buffer(removed, -k2, join_style="mitre", mitre_limit=10.0) if k2 > 0 and len(removed) else removed
         for orig, g in zip(removed, shrunk):
             if g.is_empty:
-                raise InputError(f"layer {layer.name}: a cut feature is narrower than the {cfg.kerf_m * 1e3:g} mm kerf")
+                raise InputError(f"layer {layer.name}: a cut feature is narrower than the {kerf * 1e3:g} mm kerf")
             for poly in pieces(g):
                 ring = np.asarray(shapely.geometry.polygon.orient(poly, -1.0).exterior.coords)
                 if any(orig.contains(Point(c)) for c in pins):
@@ -256,14 +336,25 @@ def build_layout(parts: LegParts, cfg: FabConfig, label: str = "") -> Layout:
                 else:
                     ops["CUT_OUTER"].append(ring)
         text = f"{idx + 1}/{n_layers} {layer.name} {layer.thickness_m * 1e3:.3g} mm {label}".strip()
-        ops["ENGRAVE_LABEL"] = _label_rings(text, cfg.margin_m + 2e-3, (cfg.margin_m - cfg.label_height_m) / 2,
-                                            cfg.label_height_m, W - 2 * cfg.margin_m - 16e-3)
-        sheets.append(SheetLayer(idx, layer, material, kept, {k: tuple(v) for k, v in ops.items()}))
-    loops = [s.rectangle(cfg.tab_width_m + 2 * cfg.release_clearance_m, k2, cfg.moat_m - k2) for s in supports]
+        y_text = (cfg.margin_m - cfg.label_height_m) / 2
+        arrow_w = grain_arrow_width(GRAIN_ARROW_M, cfg.label_height_m)
+        room = W - 2 * cfg.margin_m - 16e-3
+        if layer.material.name == "fiberglass":
+            room -= arrow_w + 6e-3
+            ops["ENGRAVE_LABEL"] = grain_arrow(W - cfg.margin_m - 4e-3 - arrow_w, y_text, GRAIN_ARROW_M,
+                                               cfg.label_height_m)
+        ops["ENGRAVE_LABEL"] = _label_rings(text, cfg.margin_m + 2e-3, y_text, cfg.label_height_m, room) + \
+            ops["ENGRAVE_LABEL"]
+        ops["ENGRAVE_PARTS"] = part_marks[layer.name]
+        sheets.append(SheetLayer(idx, layer, material, kept, {k: tuple(v) for k, v in ops.items()},
+                                 cut_setting, mark_setting, kerf))
+    rk2 = cfg.kerf_for(release_setting) / 2
+    loops = [s.rectangle(cfg.tab_width_m + 2 * cfg.release_clearance_m, rk2, cfg.moat_m - rk2) for s in supports]
     release = {"RELEASE": tuple(_rings(shapely.union_all(loops))[0]),
-               "PINS": tuple(_rings(shapely.union_all([Point(c).buffer(cfg.pin_diameter_m / 2 - k2, quad_segs=16)
+               "PINS": tuple(_rings(shapely.union_all([Point(c).buffer(cfg.pin_hole_d_m / 2 - rk2, quad_segs=16)
                                                       for c in pins]))[0])}
-    layout = Layout(parts, cfg, nest, tuple(placed), tuple(supports), tuple(sheets), release, panel, pins)
+    layout = Layout(parts, cfg, nest, tuple(placed), tuple(supports), tuple(sheets), release, panel, pins,
+                    profile, release_setting, 2 * rk2, tuple(labels))
     problems = check_layout(layout)
     if problems:
         raise InputError(f"layout: {problems[0]}" + (f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""))
@@ -316,7 +407,7 @@ def _release_problems(layout: Layout) -> list[str]:
     """Cut the release loops out of the laminated stack near each part and see that it comes free."""
     cfg = layout.cfg
     loops = [Polygon(r) for r in layout.release_ops["RELEASE"]]
-    loops = shapely.union_all(loops).buffer(cfg.kerf_m / 2, join_style="mitre") if loops else Polygon()
+    loops = shapely.union_all(loops).buffer(layout.release_kerf_m / 2, join_style="mitre") if loops else Polygon()
     out = []
     for p in layout.placed:
         x0, y0, x1, y1 = p.footprint.buffer(cfg.moat_m + cfg.web_m / 2).bounds

@@ -65,12 +65,17 @@ class Stock:
     unit_area_m2: float
     unit_cost_usd: float
     price_note: str = ""  # where the price comes from
+    sheet_width_m: float | None = None  # one unit's size as sold (a roll: its width and length), for nesting
+    sheet_length_m: float | None = None
 
     def __post_init__(self):
-        for attr in ("unit_area_m2", "unit_cost_usd"):
+        for attr in ("unit_area_m2", "unit_cost_usd") + tuple(
+                a for a in ("sheet_width_m", "sheet_length_m") if getattr(self, a) is not None):
             v = getattr(self, attr)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InputError(f"stock {self.name}: {attr} must be a number > 0, got {v!r}")
+        if (self.sheet_width_m is None) != (self.sheet_length_m is None):
+            raise InputError(f"stock {self.name}: give both sheet_width_m and sheet_length_m, or neither")
 
 
 @dataclass(frozen=True)
@@ -167,23 +172,45 @@ ADHESIVE = Material("adhesive", 1000.0, 1e6, 1e6, role="adhesive")
 _SHEET_36X48 = 36 * INCH_M * 48 * INCH_M
 _TABLE6 = "paper Table 6 (US vendors, Dec 23rd 2024)"
 ADHESIVE_STOCK = Stock("heat-activated adhesive film", 'DRYTAC MHA25328 25.5" x 328\'', "roll",
-                       25.5 * INCH_M * 328 * FOOT_M, 436.49, _TABLE6)
+                       25.5 * INCH_M * 328 * FOOT_M, 436.49, _TABLE6, 25.5 * INCH_M, 328 * FOOT_M)
 
 
 def _acp(code: str, inches: str, price: float) -> Stock:
     return Stock(f'G10/FR4 fiberglass sheet {inches}"', f'ACP Composites FSB-{code}-05-P {inches}" 36" x 48"', "sheet",
-                 _SHEET_36X48, price, _TABLE6)
+                 _SHEET_36X48, price, _TABLE6, 36 * INCH_M, 48 * INCH_M)
+
+
+# The paper's Table 6 G10 prices (USD per 36" x 48" sheet) by thickness (m).
+_G10_PRICES = ((0.015 * INCH_M, 105.45), (0.030 * INCH_M, 94.55), (0.063 * INCH_M, 138.80))
+
+
+def g10_price_usd(thickness_m: float) -> float:
+    """A 36" x 48" G10 sheet's price at a thickness the paper's BOM does not list: linear in thickness
+    between its listed sheets, and beyond them along the nearest two (an estimate, said so in the BOM)."""
+    pts = _G10_PRICES
+    i = 0 if thickness_m <= pts[1][0] else 1
+    (t0, p0), (t1, p1) = pts[i], pts[i + 1]
+    return round(p0 + (p1 - p0) * (thickness_m - t0) / (t1 - t0), 2)
+
+
+def _metric_g10(mm: float) -> Stock:
+    """G10 at the paper's metric thickness: no such sheet in the paper's BOM, so the price is interpolated."""
+    return Stock(f"G10/FR4 fiberglass sheet {mm:g} mm", f'G10/FR4 {mm:g} mm 36" x 48" sheet (metric stock; the '
+                 "paper's BOM lists inch sheets only)", "sheet", _SHEET_36X48, g10_price_usd(mm * 1e-3),
+                 f"estimate: interpolated by thickness between the 0.015\", 0.030\" and 0.063\" sheets of {_TABLE6}",
+                 36 * INCH_M, 48 * INCH_M)
 
 
 def _metric(name: str, mm: str, nearest: str, like: "Stock") -> Stock:
     """Stock at the paper's metric thickness, priced like the paper's nearest inch stock."""
     return Stock(f"{name} {mm} mm", f"{mm} mm stock (the paper's BOM lists {nearest}, the nearest inch stock)",
-                 like.unit, like.unit_area_m2, like.unit_cost_usd, f"price of {nearest}, {_TABLE6}")
+                 like.unit, like.unit_area_m2, like.unit_cost_usd, f"price of {nearest}, {_TABLE6}",
+                 like.sheet_width_m, like.sheet_length_m)
 
 
 _FSB_015, _FSB_030, _FSB_063 = _acp("015", "0.015", 105.45), _acp("030", "0.030", 94.55), _acp("063", "0.063", 138.80)
 _DURALAR_005 = Stock('polyester film (Dura-Lar) 0.005"', 'Grafix Dura-Lar 0.005" 40" x 25\'', "roll",
-                     40 * INCH_M * 25 * FOOT_M, 54.10, _TABLE6)
+                     40 * INCH_M * 25 * FOOT_M, 54.10, _TABLE6, 40 * INCH_M, 25 * FOOT_M)
 
 
 def _stack(name: str, thin: tuple, hinge: tuple, thick: tuple, stiffener: tuple) -> LayerStack:
@@ -202,11 +229,9 @@ def _stack(name: str, thin: tuple, hinge: tuple, thick: tuple, stiffener: tuple)
 
 def paper_stack() -> LayerStack:
     """The paper's thicknesses (section 4.1): what the leg model and its reference numbers use."""
-    return _stack("paper",
-                  (0.45e-3, _metric("G10/FR4 fiberglass sheet", "0.45", 'ACP FSB-015-05-P 0.015"', _FSB_015)),
+    return _stack("paper", (0.45e-3, _metric_g10(0.45)),
                   (0.1e-3, _metric("polyester film", "0.1", 'Dura-Lar 0.005"', _DURALAR_005)),
-                  (0.72e-3, _metric("G10/FR4 fiberglass sheet", "0.72", 'ACP FSB-030-05-P 0.030"', _FSB_030)),
-                  (1.7e-3, _metric("G10/FR4 fiberglass sheet", "1.7", 'ACP FSB-063-05-P 0.063"', _FSB_063)))
+                  (0.72e-3, _metric_g10(0.72)), (1.7e-3, _metric_g10(1.7)))
 
 
 def imperial_stack() -> LayerStack:

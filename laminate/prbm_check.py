@@ -109,6 +109,7 @@ class PrbmReport:
     flexures: tuple
     hinges: tuple
     limits: PrbmLimits
+    directional: bool = True  # the flexures' material has a lengthwise strength apart from the crosswise one
 
     @property
     def ok(self) -> bool:
@@ -146,8 +147,11 @@ class PrbmReport:
                 rows.append(f"{h.part + ' ' + h.joint:16} {math.degrees(h.fold_min_rad):6.1f}..{math.degrees(h.fold_max_rad):5.1f} "
                             f"{h.free_length_m * 1e3:8.2f} {h.strain * 100:9.2f}  {'ok' if h.ok else 'FLAG: ' + '; '.join(h.flags)}")
         rows.append("")
-        grain = ("lengthwise (sheets laid with their lengthwise direction along the strips)"
-                 if self.limits.strips_lengthwise else "crosswise")
+        if not self.directional:  # one strength for every direction (e.g. --fiberglass-strength-mpa)
+            grain = "given (the same in every direction)"
+        else:
+            grain = ("lengthwise (sheets laid with their lengthwise direction along the strips)"
+                     if self.limits.strips_lengthwise else "crosswise")
         strengths = sorted({f"{f.flexural_strength_pa / 1e6:.0f} MPa" for f in self.flexures})
         rows.append(f"required safety factor {self.limits.min_safety_factor:g} against the {grain} flexural strength "
                     f"({', '.join(strengths)}) on the load cases that count; 'info' rows are reported, never flagged")
@@ -279,7 +283,9 @@ def check_leg(leg, stack: LayerStack | None = None, limits: PrbmLimits = PrbmLim
                     if strain > limits.hinge_strain_limit * (1 + 1e-9) else ()
                 hinges.append(HingeCheck(part.name, h.joint, h.fold_min_rad, h.fold_max_rad, h.free_length_m,
                                          float(strain), flags))
-    return PrbmReport(tuple(flexures), tuple(hinges), limits)
+    directional = any(stack.layer(n).material.lengthwise_flexural_strength_pa is not None
+                      for n in (stack.thin_spring_layer, stack.thick_spring_layer))
+    return PrbmReport(tuple(flexures), tuple(hinges), limits, directional)
 
 
 __all__ = ["PrbmLimits", "FlexureCheck", "HingeCheck", "PrbmReport", "check_leg", "check_flexure", "root_moment",

@@ -53,6 +53,25 @@ def known_outputs():
     return {f.path: f for f in files}, summary
 
 
+def layer_kerf_m(summary: dict, file_name: str) -> float:
+    """The kerf (m) a cut file of `build_outputs` is compensated for (each material its own)."""
+    if file_name == "release.dxf":
+        return summary["release_kerf_mm"] * 1e-3
+    if file_name == "jig.dxf":
+        return summary["jig_kerf_mm"] * 1e-3
+    stem = file_name.rsplit(".", 1)[0]
+    if stem == "body_plates":
+        stem = f"{len(summary['layers']):02d}_stiffener"
+    return next(l["kerf_mm"] for l in summary["layers"] if f"{l['index']:02d}_{l['name']}" == stem) * 1e-3
+
+
+def op_loops(data: bytes) -> dict:
+    """Closed loops of a DXF (mm) keyed by operation (`CUT_OUTER`), whatever laser setting names the layer."""
+    from fabrication.files import by_operation, dxf_loops
+
+    return by_operation(dxf_loops(data))
+
+
 def kept_from_dxf(data: bytes, kerf_m: float):
     """The sheet material a layer's DXF leaves standing, in metres, kerf undone."""
     import shapely

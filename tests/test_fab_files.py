@@ -39,7 +39,13 @@ def test_dxf_audits_clean_in_mm_with_closed_plain_polylines(name):
     msp = doc.modelspace()
     entities = list(msp)
     assert entities and all(e.dxftype() == "LWPOLYLINE" for e in entities)
-    assert all(e.closed for e in entities)
+    assert all(e.closed for e in entities if not e.dxf.layer.startswith("ENGRAVE"))  # cuts closed; strokes open
+    assert any(e.dxf.layer.startswith("ENGRAVE") for e in entities) or name == "release.dxf"
+    from fabrication.files import dxf_strokes
+
+    ext = np.vstack([l for d in (dxf_loops(data), dxf_strokes(data)) for ls in d.values() for l in ls])
+    lo, hi = doc.header["$EXTMIN"], doc.header["$EXTMAX"]  # zoom-to-extents shows the drawing
+    assert [lo[0], lo[1], hi[0], hi[1]] == pytest.approx([*ext.min(0), *ext.max(0)], abs=0.02)
     colours = {}
     for layer in doc.layers:
         if layer.dxf.name in {e.dxf.layer for e in entities}:
@@ -52,11 +58,11 @@ def test_dxf_audits_clean_in_mm_with_closed_plain_polylines(name):
 def test_arcs_are_bulges_not_chords():
     data = _dxfs()["07_stiffener.dxf"]
     doc = read_dxf(data)
-    inner = [e for e in doc.modelspace() if e.dxf.layer == "CUT_INNER"]
+    inner = [e for e in doc.modelspace() if e.dxf.layer.startswith("CUT_INNER-")]
     circles = [e for e in inner if len(e) == 2]
     assert circles and all(abs(abs(b) - 1.0) < 1e-12 for e in circles for *_, b in e.get_points("xyb"))
     # the femur outline keeps its round ends as a few bulged vertices, not dozens of chords
-    outer = [e for e in doc.modelspace() if e.dxf.layer == "CUT_OUTER"]
+    outer = [e for e in doc.modelspace() if e.dxf.layer.startswith("CUT_OUTER-")]
     assert any(any(abs(v[4]) > 1e-6 for v in e.get_points()) for e in outer)
 
 
@@ -80,8 +86,13 @@ def test_svg_is_in_millimetres_without_fill():
     assert [w, h] == pytest.approx(np.add(summary["panel_mm"], 2 * SVG_PAGE_MARGIN_MM), abs=0.5)
     groups = root.findall("{http://www.w3.org/2000/svg}g")
     assert groups and all(g.get("fill") == "none" for g in groups)
-    paths = root.findall(".//{http://www.w3.org/2000/svg}path")
+    paths = [p for g in groups if not g.get("id").startswith("ENGRAVE") for p in g.iter("{http://www.w3.org/2000/svg}path")]
     assert paths and any(" A " in p.get("d") for p in paths) and all(p.get("d").endswith("Z") for p in paths)
+    # every group has paths (no empty groups), in every SVG
+    for name, f in files.items():
+        if name.endswith(".svg"):
+            for g in ET.fromstring(f.data).findall("{http://www.w3.org/2000/svg}g"):
+                assert g.findall("{http://www.w3.org/2000/svg}path"), (name, g.get("id"))
 
 
 def _svg_points(path_d: str) -> np.ndarray:

@@ -7,7 +7,7 @@ import pytest
 import shapely
 from shapely.geometry import Point, Polygon
 
-from fab_helpers import kept_from_dxf, known_layout, known_outputs, known_parts
+from fab_helpers import kept_from_dxf, known_layout, known_outputs, known_parts, layer_kerf_m, op_loops
 from fabrication.config import FabConfig
 from fabrication.files import dxf_loops
 from fabrication.nest import nest_parts
@@ -26,7 +26,7 @@ def test_every_part_inside_its_sheet_and_panel():
     pw, ph = summary["panel_mm"]
     for name in _layer_files(files) + ["release.dxf"]:
         pts = np.vstack([l for ls in dxf_loops(files[name].data).values() for l in ls])
-        kerf = summary["kerf_mm"]
+        kerf = layer_kerf_m(summary, name) * 1e3
         assert pts.min() >= -kerf and pts[:, 0].max() <= min(sw, pw + kerf) and pts[:, 1].max() <= min(sh, ph + kerf)
     layout = known_layout()
     inner = layout.panel.buffer(-layout.cfg.margin_m + 1e-9)
@@ -48,10 +48,9 @@ def test_a_tab_on_every_part_and_every_island():
 
 def test_each_layer_file_leaves_one_piece_so_nothing_falls_out_early():
     files, summary = known_outputs()
-    kerf = summary["kerf_mm"] * 1e-3
     layout = known_layout()
     for name in _layer_files(files):
-        kept = kept_from_dxf(files[name].data, kerf)
+        kept = kept_from_dxf(files[name].data, layer_kerf_m(summary, name))
         assert len(pieces(kept)) == 1, name
         layer = name[3:-4]
         material = layout.sheet(layer).material
@@ -61,9 +60,9 @@ def test_each_layer_file_leaves_one_piece_so_nothing_falls_out_early():
 
 def test_release_cut_frees_every_part_through_the_stack():
     files, summary = known_outputs()
-    kerf = summary["kerf_mm"] * 1e-3
-    stack = shapely.union_all([kept_from_dxf(files[n].data, kerf) for n in _layer_files(files)])
-    loops = dxf_loops(files["release.dxf"].data)["RELEASE"]
+    kerf = layer_kerf_m(summary, "release.dxf")
+    stack = shapely.union_all([kept_from_dxf(files[n].data, layer_kerf_m(summary, n)) for n in _layer_files(files)])
+    loops = op_loops(files["release.dxf"].data)["RELEASE"]
     cut = shapely.union_all([Polygon(np.asarray(l) * 1e-3) for l in loops]).buffer(kerf / 2, join_style="mitre")
     after = stack.difference(cut)
     web = max(pieces(after), key=lambda g: g.area)
@@ -112,13 +111,14 @@ def test_body_plates_and_the_jig_plate():
     from fabrication.holes import HOLE_TABLE
 
     files, summary = known_outputs()
-    kerf = summary["kerf_mm"]
-    plates = [Polygon(l) for l in dxf_loops(files["body_plates.dxf"].data)["CUT_OUTER"]]
+    kerf = layer_kerf_m(summary, "body_plates.dxf") * 1e3
+    plates = [Polygon(l) for l in op_loops(files["body_plates.dxf"].data)["CUT_OUTER"]]
     assert len(plates) == 2
     for p in plates:
         x0, y0, x1, y1 = p.bounds
         assert (x1 - x0, y1 - y0) == pytest.approx((130.5 + kerf, 30.0 + kerf), abs=1e-3)
-    holes = [Polygon(l) for l in dxf_loops(files["jig.dxf"].data)["CUT_PINS"]]
+    kerf = layer_kerf_m(summary, "jig.dxf") * 1e3
+    holes = [Polygon(l) for l in op_loops(files["jig.dxf"].data)["CUT_PINS"]]
     layout = known_layout()
     assert len(holes) == len(layout.pins)
     d = HOLE_TABLE["dowel_press"].diameter_m * 1e3 - kerf  # kerf compensated: the cut hole is the table's size
@@ -127,5 +127,7 @@ def test_body_plates_and_the_jig_plate():
         assert (h.centroid.x, h.centroid.y) == pytest.approx((px, py), abs=1e-3)
         assert 2 * np.sqrt(h.area / np.pi) == pytest.approx(d, abs=0.01)
     W, H = summary["panel_mm"]
-    outline = Polygon(dxf_loops(files["jig.dxf"].data)["CUT_PANEL"][0])
-    assert outline.bounds == pytest.approx((-kerf / 2, -kerf / 2, W + kerf / 2, H + kerf / 2), abs=0.01)
+    # the panel's outline is only marked on the jig (never cut: the plate stays one piece on the bed)
+    ops = op_loops(files["jig.dxf"].data)
+    assert {op for op in ops if not op.startswith("ENGRAVE")} == {"MARK_PANEL", "CUT_PINS"}
+    assert Polygon(ops["MARK_PANEL"][0]).bounds == pytest.approx((0, 0, W, H), abs=0.01)

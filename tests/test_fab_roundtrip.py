@@ -9,7 +9,7 @@ import pytest
 from shapely import affinity
 from shapely.geometry import LineString, Polygon
 
-from fab_helpers import invert, kept_from_dxf, known_leg, known_outputs, known_parts
+from fab_helpers import invert, kept_from_dxf, known_leg, known_outputs, known_parts, layer_kerf_m, op_loops
 from fabrication.files import dxf_loops
 
 TOL = 0.05e-3
@@ -29,7 +29,7 @@ def _intervals(geom, v):
 def _local(layer_file, part_name, copy):
     """Kept material and hole loops of one layer, mapped back into a part's own coordinates."""
     man, files = _manifest()
-    kerf = man["kerf_mm"] * 1e-3
+    kerf = layer_kerf_m(man, layer_file)
     data = files[layer_file].data
     m = next(p["matrix_m"] for p in man["placements"] if p["part"] == part_name and p["copy"] == copy)
     inv = invert(m)
@@ -37,7 +37,7 @@ def _local(layer_file, part_name, copy):
     kept = affinity.affine_transform(kept_from_dxf(data, kerf), inv).intersection(
         Polygon([(x0, y0), (x1, y0), (x1, y1), (x0, y1)]))
     holes = []
-    for loop in dxf_loops(data).get("CUT_INNER", []):
+    for loop in op_loops(data).get("CUT_INNER", []):
         poly = affinity.affine_transform(Polygon(np.asarray(loop) * 1e-3), inv)
         if poly.within(Polygon([(x0, y0), (x1, y0), (x1, y1), (x0, y1)])):
             c = poly.centroid
