@@ -34,9 +34,22 @@ def fab_main(args) -> int:
         if not args.kerf_mm >= 0:
             raise InputError(f"--kerf-mm: must be >= 0, got {args.kerf_mm:g}")
         changes["kerf_m"] = args.kerf_mm * 1e-3
-    if args.sheet_mm is not None:
+    from .laser import load_profile
+    from .stock import parse_sheets
+
+    profile = load_profile(args.laser)
+    sheets = parse_sheets(args.sheet)
+    bed = args.bed if args.bed is not None else None
+    if bed is not None:
+        m = parse_sheets([bed])["*"] if "=" not in bed else None
+        if m is None:
+            raise InputError(f"--bed: {bed!r} is not WxH in mm (e.g. 1016x711)")
+        changes["sheet_width_m"], changes["sheet_height_m"] = m
+    elif args.sheet_mm is not None:
         changes["sheet_width_m"] = _positive_mm("--sheet-mm width", args.sheet_mm[0])
         changes["sheet_height_m"] = _positive_mm("--sheet-mm height", args.sheet_mm[1])
+    else:
+        changes["sheet_width_m"], changes["sheet_height_m"] = profile.bed_m
     if args.tab_mm is not None:
         changes["tab_width_m"] = _positive_mm("--tab-mm", args.tab_mm)
     changes["legs"], changes["spares"] = args.legs, args.spares
@@ -44,7 +57,7 @@ def fab_main(args) -> int:
     loads = _loads(args)
     resolved = resolve_leg(args)
     files, summary = build_outputs(resolved.leg, cfg, previews=not args.no_preview, loads=loads,
-                                   accept_flags=args.accept_flags)
+                                   accept_flags=args.accept_flags, profile=profile, sheets=sheets)
     if summary["prbm_flags"] and not args.accept_flags:
         for line in summary["prbm_flags"]:
             print(f"legs fab: flexure check: {line}", file=sys.stderr)
@@ -60,6 +73,7 @@ def fab_main(args) -> int:
         print(f"leg: {resolved.report}")
         print(f"wrote {len(files)} files to {out}: {len(summary['layers'])} layers on a "
               f"{summary['panel_mm'][0]:.0f} x {summary['panel_mm'][1]:.0f} mm panel, {summary['copies']} legs, "
+              f"{len(summary['stock']['sheets'])} stock sheet(s) (stock.md), "
               f"BOM {summary['bom_total_usd']:.2f} USD (legs {summary['legs_share'] * 100:.1f}%)"
               + ("" if summary["prbm_ok"] else f"; {len(summary['prbm_flags'])} flexure flag(s) accepted, see plan.md"))
     return 0
@@ -113,13 +127,23 @@ def prbm_main(args) -> int:
 def register(sub) -> None:
     p = sub.add_parser("fab", help="cut files, printed parts, BOM and plan for one design",
                        description="Write everything needed to make the legs of one design into --out DIR: one DXF, "
-                                   "SVG and PNG per layer, release.dxf, printed parts (STL, 3MF), bom.csv, bom.md, "
-                                   "plan.md and manifest.json.")
+                                   "SVG and PNG per layer, release.dxf, jig.dxf, body_plates.dxf, one sheet_NN DXF/SVG "
+                                   "per stock sheet with stock.md (what to order), printed parts (STL, 3MF), bom.csv, "
+                                   "bom.md, plan.md (laser and lamination settings, steps) and manifest.json.")
     add_leg_arguments(p)
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (created; never left half-written)")
-    p.add_argument("--kerf-mm", type=float, default=None, help="laser kerf in mm (default 0.1)")
+    p.add_argument("--kerf-mm", type=float, default=None,
+                   help="one laser kerf in mm for every layer (default: each material's, from the laser profile)")
+    p.add_argument("--laser", metavar="PROFILE.toml", default=None,
+                   help="laser profile: power, speed, passes, kerf and focus per material and thickness (default the "
+                        "shipped Epilog Fusion M2 40 table, fabrication/data/laser_epilog_fusion_m2_40.toml)")
+    p.add_argument("--sheet", action="append", default=None, metavar="[LAYER=]WxH",
+                   help="stock sheet size in mm to nest the blanks on, e.g. 900x600 (every sheet stock) or "
+                        "stiffener=600x300 (one layer); repeatable (default: the stack's stock sizes)")
+    p.add_argument("--bed", default=None, metavar="WxH",
+                   help="laser bed in mm: the panel and every blank must fit it (default the laser profile's bed)")
     p.add_argument("--sheet-mm", type=float, nargs=2, default=None, metavar=("W", "H"),
-                   help="usable sheet in mm (default the Epilog Fusion M2 40 bed, 1016 x 711)")
+                   help="the laser bed in mm as two numbers (older form of --bed)")
     p.add_argument("--tab-mm", type=float, default=None, help="support tab width in mm (default 1.0)")
     p.add_argument("--legs", type=int, default=4, help="legs to nest (default 4)")
     p.add_argument("--spares", type=int, default=0, help="extra legs on the same panel (default 0)")

@@ -58,7 +58,37 @@ class PrintedPart:
         return self.mesh.export(file_type="stl")
 
     def threemf(self) -> bytes:
-        return self.mesh.export(file_type="3mf")
+        """3MF (mm) with reproducible bytes: trimesh's package re-zipped with fixed entry dates and
+        the build's random UUIDs replaced by ones derived from the part's name."""
+        return reproducible_3mf(self.mesh.export(file_type="3mf"), self.name)
+
+
+def reproducible_3mf(data: bytes, name: str) -> bytes:
+    """The same 3MF package with fixed zip dates and name-derived UUIDs (so manifest hashes are stable)."""
+    import io
+    import re
+    import uuid
+    import zipfile
+
+    src = zipfile.ZipFile(io.BytesIO(data))
+    out = io.BytesIO()
+    pattern = re.compile(rb"[0-9a-fA-F]{8}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{12}")
+    seen: dict = {}
+
+    def fixed(m):
+        key = m.group(0).lower()
+        if key not in seen:
+            seen[key] = str(uuid.uuid5(uuid.NAMESPACE_URL, f"legs-fab/{name}/{len(seen)}")).encode()
+        return seen[key]
+
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
+        for info in src.infolist():
+            body = pattern.sub(fixed, src.read(info.filename))
+            zi = zipfile.ZipInfo(info.filename, date_time=(2000, 1, 1, 0, 0, 0))
+            zi.compress_type = zipfile.ZIP_DEFLATED
+            zi.external_attr = 0o644 << 16
+            dst.writestr(zi, body)
+    return out.getvalue()
 
 
 # --- small solid helpers (metres) ----------------------------------------------------------------

@@ -7,7 +7,7 @@ that stock's sheets (the stack's stock sizes, a roll's width and length, or `--s
 rectpack's guillotine packer, so every blank comes out with straight through-cuts (shear, saw or
 laser) and `SAW_GAP_M` between them. Every blank must fit the laser bed; a sheet larger than the
 bed is cut into its blanks first. Fibreglass blanks are never turned: a sheet's drawing has the
-sheet's length (its lengthwise, warp, direction) along x, and so does every blank's panel, whose
+sheet's long side (taken as its lengthwise, warp, direction: check the supplier's mark) along x, and so does every blank's panel, whose
 strips lie along x (docs/fabrication.md, grain direction). All in metres; millimetres only in names and messages.
 """
 
@@ -21,6 +21,13 @@ from laminate.errors import InputError
 BLANK_TRIM_M = 5e-3  # a blank is the panel plus this on every side (squaring, clamping, the panel outline cut)
 SAW_GAP_M = 3e-3  # between blanks on a sheet: a saw or shear cut
 _UNIT = 1e-4  # rectpack works in whole numbers: 0.1 mm
+
+
+def _guillotine_algos():
+    import rectpack
+
+    return tuple(getattr(rectpack, n) for n in ("GuillotineBssfSas", "GuillotineBssfLas", "GuillotineBafSas",
+                                                   "GuillotineBlsfSas", "GuillotineBssfMaxas"))
 
 
 @dataclass(frozen=True)
@@ -177,7 +184,9 @@ def layout_blanks(layout, design: str, body_plates_m: tuple | None = None) -> li
 
 def plan_stock(blanks: list[tuple], bed_m: tuple, sheets: dict | None = None) -> StockPlan:
     """Pack (Blank, Layer) pairs, grouped by stock, on that stock's sheets (module docstring)."""
-    from rectpack import GuillotineBssfSas, PackingBin, PackingMode, SORT_AREA, newPacker
+    from rectpack import PackingBin, PackingMode, SORT_AREA, newPacker
+
+    _ALGOS = _guillotine_algos()
 
     sheets = sheets or {}
     bw, bh = bed_m
@@ -192,8 +201,9 @@ def plan_stock(blanks: list[tuple], bed_m: tuple, sheets: dict | None = None) ->
     out = []
     for key, bl in groups.items():
         kind = kinds[key]
-        # the drawing's x runs along the unit's length (a sheet's lengthwise direction, a roll's length)
-        sw, sl = kind.length_m, kind.width_m
+        # a sheet's drawing has its long side (taken as the lengthwise direction) along x; a roll's runs
+        # across its width in x and along its length in y
+        sw, sl = max(kind.width_m, kind.length_m), min(kind.width_m, kind.length_m)
         if kind.unit == "roll":
             sw, sl = kind.width_m, kind.length_m
         for b in bl:
@@ -207,18 +217,26 @@ def plan_stock(blanks: list[tuple], bed_m: tuple, sheets: dict | None = None) ->
                                  + (", its x along the grain" if kind.grain else "") + f") does not fit the "
                                  f"{sw * 1e3:.0f} x {sl * 1e3:.0f} mm {kind.name} {kind.unit}")
         g = round(SAW_GAP_M / _UNIT)
-        packer = newPacker(mode=PackingMode.Offline, bin_algo=PackingBin.BFF, pack_algo=GuillotineBssfSas,
-                           sort_algo=SORT_AREA, rotation=not kind.grain)
-        for i, b in enumerate(bl):
-            packer.add_rect(round(b.width_m / _UNIT) + g, round(b.height_m / _UNIT) + g, rid=i)
-        # a blank may touch the sheet's far edges: the gap only goes between blanks
-        packer.add_bin(round(sw / _UNIT) + g, round(sl / _UNIT) + g, count=float("inf"))
-        packer.pack()
-        by_bin: dict[int, list] = {}
-        for b_idx, x, y, w, h, rid in packer.rect_list():
-            blank = bl[rid]
-            rotated = (round(blank.width_m / _UNIT) + g) != w
-            by_bin.setdefault(b_idx, []).append(PlacedBlank(blank, x * _UNIT, y * _UNIT, rotated))
+        best = None
+        for algo in _ALGOS:  # guillotine heuristics only (straight cuts); keep the fewest, fullest sheets
+            for rotation in ((False,) if kind.grain else (False, True)):
+                packer = newPacker(mode=PackingMode.Offline, bin_algo=PackingBin.BFF, pack_algo=algo,
+                                   sort_algo=SORT_AREA, rotation=rotation)
+                for i, b in enumerate(bl):
+                    packer.add_rect(round(b.width_m / _UNIT) + g, round(b.height_m / _UNIT) + g, rid=i)
+                # a blank may touch the sheet's far edges: the gap only goes between blanks
+                packer.add_bin(round(sw / _UNIT) + g, round(sl / _UNIT) + g, count=float("inf"))
+                packer.pack()
+                got: dict[int, list] = {}
+                for b_idx, x, y, w, h, rid in packer.rect_list():
+                    blank = bl[rid]
+                    rotated = (round(blank.width_m / _UNIT) + g) != w
+                    got.setdefault(b_idx, []).append(PlacedBlank(blank, x * _UNIT, y * _UNIT, rotated))
+                reach = max((p.y_m + p.size_m[1] for v in got.values() for p in v), default=0.0)
+                score = (len(got), tuple(sorted((-len(v) for v in got.values()))), round(reach, 6))
+                if sum(len(v) for v in got.values()) == len(bl) and (best is None or score < best[0]):
+                    best = (score, got)
+        by_bin = best[1] if best is not None else {}
         if sum(len(v) for v in by_bin.values()) != len(bl):
             raise InputError(f"stock {key}: the packer placed {sum(len(v) for v in by_bin.values())} of {len(bl)} blanks")
         for n, b_idx in enumerate(sorted(by_bin), start=1):
