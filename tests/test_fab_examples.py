@@ -25,3 +25,11 @@ def test_prbm_check_example():
     assert r.returncode == 0, r.stderr
     assert "parallel_spring" in r.stdout and "safety factor" in r.stdout
     assert "walking estimate" in r.stdout and "simulated walking" in r.stdout and "servo stall" in r.stdout
+
+
+def test_fab_stock_example(tmp_path):
+    r = _run("fab_stock.py", tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "21 blanks of 3 designs" in r.stdout and "order 1 sheet" in r.stdout
+    assert "cut with MY_G10 (kerf 0.2 mm)" in r.stdout and (tmp_path / "stock.md").exists()
+    assert "CUT_OUTER-MY_G10" in (tmp_path / "fast_running" / "01_fiberglass_thin.dxf").read_text()
