@@ -32,7 +32,9 @@ class LaminationSetting:
 # Drytac MHA: a heat-activated dry-mounting film; see docs/fabrication.md for where the numbers come from.
 TABLE = (
     LaminationSetting("DRYTAC MHA", (82.0, 93.0), (100e3, 350e3), 300.0, True,
-                      "Drytac MHA (heat-activated mounting film) processing range, docs/fabrication.md"),
+                      "temperature: Drytac's activation range for its heat-activated mounting films (check your roll's "
+                      "datasheet); pressure and time: starting values for a flat heat press, not measured on these "
+                      "legs (docs/fabrication.md)"),
 )
 
 

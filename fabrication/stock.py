@@ -53,6 +53,7 @@ class StockKind:
     width_m: float
     length_m: float
     grain: bool = False  # lengthwise strength matters: blanks keep their x along the unit's length
+    assumed: bool = False  # the stack gives no size: the laser bed's is assumed
 
     def to_json(self) -> dict:
         return {"key": self.key, "name": self.name, "vendor_part": self.vendor_part, "material": self.material,
@@ -127,19 +128,24 @@ def stock_key(layer) -> str:
     return f"{st.name} @ {layer.thickness_m * 1e3:.4g} mm"
 
 
-def stock_kind(layer, sheet_m: tuple | None = None) -> StockKind:
-    """The stock of a layer with its unit's size: `sheet_m` (from --sheet) if given, else the stack's."""
+def stock_kind(layer, sheet_m: tuple | None = None, bed_m: tuple | None = None) -> StockKind:
+    """The stock of a layer with its unit's size: `sheet_m` (from --sheet) if given, else the stack's,
+    else (a stack file without sheet sizes) the laser bed's, marked as assumed."""
     st = layer.stock
     key = stock_key(layer)
+    assumed = False
     if sheet_m is not None:
         w, l = sheet_m
     elif st.sheet_width_m is not None:
         w, l = st.sheet_width_m, st.sheet_length_m
+    elif bed_m is not None:
+        (w, l), assumed = bed_m, True
     else:
         raise InputError(f"stack: layer {layer.name}'s stock {st.name!r} gives no sheet size (sheet_width_m, "
                          "sheet_length_m) to nest on; add them to the stack file or pass --sheet WxH")
     grain = layer.material.lengthwise_flexural_strength_pa is not None
-    return StockKind(key, st.name, st.vendor_part, layer.material.name, layer.thickness_m, st.unit, w, l, grain)
+    return StockKind(key, st.name, st.vendor_part, layer.material.name, layer.thickness_m, st.unit, w, l, grain,
+                     assumed)
 
 
 _SHEET = re.compile(r"^(?:([A-Za-z0-9_]+)=)?(\d+(?:\.\d*)?)[xX](\d+(?:\.\d*)?)$")
@@ -193,7 +199,7 @@ def plan_stock(blanks: list[tuple], bed_m: tuple, sheets: dict | None = None) ->
     groups: dict[str, list] = {}
     kinds: dict[str, StockKind] = {}
     for blank, layer in blanks:
-        kind = stock_kind(layer, sheet_for(layer, sheets))
+        kind = stock_kind(layer, sheet_for(layer, sheets), bed_m)
         if blank.stock_key in kinds and kinds[blank.stock_key] != kind:
             kind = kinds[blank.stock_key]  # one size per stock: the first layer's
         kinds[blank.stock_key] = kind
@@ -313,7 +319,8 @@ def order_markdown(plan: StockPlan, stems: dict) -> str:
         n = plan.units(k.key)
         blanks = sum(len(s.blanks) for s in plan.sheets if s.kind.key == k.key)
         L.append(f"| {k.name} | {k.vendor_part} | {k.thickness_m * 1e3:.4g} mm | {k.width_m * 1e3:.0f} x "
-                 f"{k.length_m * 1e3:.0f} mm {k.unit} | {n} {k.unit}{'s' if n != 1 else ''} | {blanks} |")
+                 f"{k.length_m * 1e3:.0f} mm {k.unit}" + (" (assumed: the stack gives no size; the bed's)" if k.assumed
+                                                            else "") + f" | {n} {k.unit}{'s' if n != 1 else ''} | {blanks} |")
     L += ["", "| file | stock | size | blanks (x, y mm from the sheet corner; r = turned 90°) | note |",
           "|---|---|---|---|---|"]
     for s in plan.sheets:

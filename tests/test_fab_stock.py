@@ -115,3 +115,15 @@ def test_plan_stack_table_jig_size_and_hole_table():
         bom.split("Jig plate")[1].split("not acrylic")[0]
     assert "Shift the job origin off the jig" in plan and "Release cut focus" in plan
     assert "°C" in plan and "kPa" in plan  # lamination settings from the adhesive
+
+
+def test_a_stack_file_without_sheet_sizes_nests_on_the_bed_and_says_so():
+    from dataclasses import replace
+
+    layer = _layer()
+    bare = replace(layer, stock=replace(layer.stock, sheet_width_m=None, sheet_length_m=None))
+    plan = plan_stock([(Blank("b", "k", 0.3, 0.2), bare)], (0.8, 0.5))
+    assert plan.kinds()[0].assumed and (plan.sheets[0].width_m, plan.sheets[0].height_m) == (0.8, 0.5)
+    from fabrication.stock import order_markdown
+
+    assert "assumed: the stack gives no size" in order_markdown(plan, {id(plan.sheets[0]): "sheet_01"})
