@@ -103,21 +103,9 @@ def build_outputs(leg, fab: FabConfig = FabConfig(), parts_config: PartsConfig =
                         f"{stack.stiffener.thickness_m * 1e3:.3g} mm)", plates.ops, PLATE_OPERATIONS, plates.width_m,
                         plates.height_m, f"body plates {stack.stiffener.thickness_m * 1e3:.3g} mm", previews,
                         st.cut_setting, st.mark_setting)
-    stock = plan_stock(layout_blanks(layout, label, (plates.width_m, plates.height_m)), layout.panel_bed_m, sheets)
-    problems = check_plan(stock)
-    if problems:
-        raise InputError(f"stock: {problems[0]}")
-    stems = {}
-    cut_of = {s.layer.material.name + f"{s.layer.thickness_m:.9f}": (s.cut_setting, s.mark_setting) for s in layout.sheets}
-    for n, sh in enumerate(stock.sheets, start=1):
-        stems[id(sh)] = sheet_stem(sh, n)
-        cut, mark = cut_of.get(sh.kind.material + f"{sh.kind.thickness_m:.9f}", (None, None))
-        files += _cut_files(stems[id(sh)], f"stock sheet {n}: {sh.kind.key}, {sh.width_m * 1e3:.0f} x "
-                            f"{sh.height_m * 1e3:.0f} mm, {len(sh.blanks)} blank(s) (stock.md)", sheet_ops(sh),
-                            SHEET_OPERATIONS, sh.width_m, sh.height_m,
-                            f"stock sheet {n} {sh.kind.key} {label}", previews, cut, mark)
-    files.append(OutputFile("stock.md", "stock to order and the blanks on each sheet", 
-                            order_markdown(stock, stems).encode()))
+    stock, stock_files = stock_outputs(layout_blanks(layout, label, (plates.width_m, plates.height_m)),
+                                       layout.panel_bed_m, sheets, profile, previews, label)
+    files += stock_files
     if previews:
         files.append(OutputFile("leg.png", "drawing of the assembled leg (strips edge-on, hinges, femur)",
                                 leg_drawing_png(lp, label)))
@@ -166,6 +154,46 @@ def build_outputs(leg, fab: FabConfig = FabConfig(), parts_config: PartsConfig =
     manifest = dict(summary, files=[{"path": f.path, "role": f.role, "bytes": len(f.data),
                                      "sha256": hashlib.sha256(f.data).hexdigest()} for f in files])
     manifest["files"].append({"path": "manifest.json", "role": "this list of files with their roles"})
+    files.append(OutputFile("manifest.json", "this list of files with their roles",
+                            (json.dumps(manifest, indent=1) + "\n").encode()))
+    return files, summary
+
+
+def stock_outputs(blanks: list, bed_m: tuple, sheets: dict | None, profile: LaserProfile, previews: bool,
+                  label: str = "") -> tuple:
+    """The stock plan of `blanks` ((Blank, Layer or StockKind) pairs, one design's or several) and its
+    files: one DXF/SVG (and PNG) per stock sheet and stock.md. InputError if something does not fit."""
+    stock = plan_stock(blanks, bed_m, sheets)
+    problems = check_plan(stock)
+    if problems:
+        raise InputError(f"stock: {problems[0]}")
+    files, stems = [], {}
+    for n, sh in enumerate(stock.sheets, start=1):
+        stems[id(sh)] = sheet_stem(sh, n)
+        try:
+            cut = profile.setting(sh.kind.material, sh.kind.thickness_m, "cut")
+            mark = profile.setting(sh.kind.material, sh.kind.thickness_m, "engrave")
+        except InputError:  # a sheet the profile cannot cut on the laser: plain layer names, saw it
+            cut = mark = None
+        files += _cut_files(stems[id(sh)], f"stock sheet {n}: {sh.kind.key}, {sh.width_m * 1e3:.0f} x "
+                            f"{sh.height_m * 1e3:.0f} mm, {len(sh.blanks)} blank(s) (stock.md)", sheet_ops(sh),
+                            SHEET_OPERATIONS, sh.width_m, sh.height_m, f"stock sheet {n} {sh.kind.key} {label}".strip(),
+                            previews, cut, mark)
+    files.append(OutputFile("stock.md", "stock to order and the blanks on each sheet", order_markdown(stock, stems).encode()))
+    return stock, files
+
+
+def build_stock_outputs(folders, sheets: dict | None = None, bed_m: tuple | None = None,
+                        profile: LaserProfile | None = None, previews: bool = True) -> tuple[list[OutputFile], dict]:
+    """Stock for several `legs fab` folders at once (their manifests' blanks nested together)."""
+    from .stock import blanks_from_folders
+
+    profile = profile if profile is not None else load_profile()
+    blanks, bed = blanks_from_folders(folders)
+    stock, files = stock_outputs(blanks, bed_m or bed, sheets, profile, previews)
+    summary = dict(stock.to_json(), designs=len(folders), blanks=len(blanks))
+    manifest = dict(summary, files=[{"path": f.path, "role": f.role, "bytes": len(f.data),
+                                     "sha256": hashlib.sha256(f.data).hexdigest()} for f in files])
     files.append(OutputFile("manifest.json", "this list of files with their roles",
                             (json.dumps(manifest, indent=1) + "\n").encode()))
     return files, summary
@@ -221,4 +249,4 @@ def write_outputs(files: list[OutputFile], out_dir: str | Path) -> Path:
             shutil.rmtree(tmp, ignore_errors=True)
 
 
-__all__ = ["OutputFile", "build_outputs", "write_outputs", "check_out_dir", "design_label"]
+__all__ = ["OutputFile", "build_outputs", "build_stock_outputs", "stock_outputs", "write_outputs", "check_out_dir", "design_label"]

@@ -79,6 +79,34 @@ def fab_main(args) -> int:
     return 0
 
 
+def stock_main(args) -> int:
+    from laminate.errors import InputError
+
+    from .build import build_stock_outputs, check_out_dir, write_outputs
+    from .laser import load_profile
+    from .stock import parse_sheets
+
+    check_out_dir(args.out)
+    bed = None
+    if args.bed is not None:
+        if "=" in args.bed:
+            raise InputError(f"--bed: {args.bed!r} is not WxH in mm (e.g. 1016x711)")
+        bed = parse_sheets([args.bed])["*"]
+    files, summary = build_stock_outputs(args.folders, parse_sheets(args.sheet), bed, load_profile(args.laser),
+                                         previews=not args.no_preview)
+    out = write_outputs(files, args.out)
+    if args.json:
+        import json
+
+        print(json.dumps(dict(summary, out=str(out), files=[f.path for f in files])))
+    else:
+        order = ", ".join(f"{k['order_units']} {k['unit']}{'s' if k['order_units'] != 1 else ''} of {k['key']}"
+                          for k in summary["stock"])
+        print(f"wrote {len(files)} files to {out}: {summary['blanks']} blanks of {summary['designs']} folder(s) on "
+              f"{len(summary['sheets'])} stock sheet(s); order {order}")
+    return 0
+
+
 def _loads(args):
     """The --loads file's payload (checked against the leg later), or None."""
     if getattr(args, "loads", None) is None:
@@ -153,6 +181,22 @@ def register(sub) -> None:
     p.add_argument("--accept-flags", action="store_true",
                    help="write the files although the flexure check flags something (the flags go into plan.md)")
     p.set_defaults(func=fab_main)
+
+    st = sub.add_parser("stock", help="nest the blanks of several `legs fab` folders on stock sheets (what to order)",
+                        description="Read the blanks of one or more `legs fab` output folders (their manifest.json) "
+                                    "and nest them together on the stock sheets, one stock (material and thickness) at "
+                                    "a time: one sheet_NN DXF/SVG/PNG per sheet and stock.md (what to order, where each "
+                                    "blank comes from) in --out DIR.")
+    st.add_argument("folders", nargs="+", metavar="FAB_DIR", help="folders written by `legs fab`")
+    st.add_argument("--out", required=True, metavar="DIR", help="output folder (created; never left half-written)")
+    st.add_argument("--sheet", action="append", default=None, metavar="[LAYER=]WxH",
+                    help="stock sheet size in mm, e.g. 900x600 (every sheet stock) or stiffener=600x300; repeatable "
+                         "(default: the sizes the folders were nested with)")
+    st.add_argument("--bed", default=None, metavar="WxH", help="laser bed in mm (default the first folder's)")
+    st.add_argument("--laser", metavar="PROFILE.toml", default=None, help="laser profile naming the sheets' DXF layers")
+    st.add_argument("--no-preview", action="store_true", help="skip the PNG previews")
+    st.add_argument("--json", action="store_true", help="print a JSON summary instead of one line")
+    st.set_defaults(func=stock_main)
 
     q = sub.add_parser("prbm", help="PRBM stiffness, stress and safety factor of the flexible links",
                        description="Check each flexible link of a design: PRBM stiffness, root bending stress, safety "

@@ -13,8 +13,10 @@ strips lie along x (docs/fabrication.md, grain direction). All in metres; millim
 
 from __future__ import annotations
 
+import json
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from pathlib import Path
 
 from laminate.errors import InputError
 
@@ -38,6 +40,7 @@ class Blank:
     stock_key: str  # what it is cut from: "<stock name> @ <thickness mm>"
     width_m: float
     height_m: float
+    layer: str = ""  # the stack layer it is for (what `--sheet LAYER=WxH` names)
 
 
 @dataclass(frozen=True)
@@ -58,7 +61,19 @@ class StockKind:
     def to_json(self) -> dict:
         return {"key": self.key, "name": self.name, "vendor_part": self.vendor_part, "material": self.material,
                 "thickness_mm": round(self.thickness_m * 1e3, 6), "unit": self.unit,
-                "width_mm": round(self.width_m * 1e3, 3), "length_mm": round(self.length_m * 1e3, 3)}
+                "width_mm": round(self.width_m * 1e3, 3), "length_mm": round(self.length_m * 1e3, 3),
+                "grain": self.grain, "assumed": self.assumed}
+
+    @classmethod
+    def from_json(cls, d: dict, source: str) -> "StockKind":
+        """The kind `to_json` wrote (a fab folder's manifest); a missing field is an InputError naming it."""
+        try:
+            return cls(d["key"], d["name"], d["vendor_part"], d["material"], float(d["thickness_mm"]) * 1e-3,
+                       d["unit"], float(d["width_mm"]) * 1e-3, float(d["length_mm"]) * 1e-3, bool(d["grain"]),
+                       bool(d.get("assumed", False)))
+        except KeyError as e:
+            raise InputError(f"{source}: stock entry without {e.args[0]} (written by an older `legs fab`? "
+                             "write the folder again)") from None
 
 
 @dataclass(frozen=True)
@@ -180,11 +195,11 @@ def layout_blanks(layout, design: str, body_plates_m: tuple | None = None) -> li
     out = []
     for s in layout.sheets:
         out.append((Blank(f"{design} {s.index + 1:02d}_{s.name}", stock_key(s.layer), W + 2 * BLANK_TRIM_M,
-                          H + 2 * BLANK_TRIM_M), s.layer))
+                          H + 2 * BLANK_TRIM_M, s.name), s.layer))
     if body_plates_m is not None:
         st = layout.sheet(layout.parts.stack.stiffener.name).layer
         out.append((Blank(f"{design} body_plates", stock_key(st), body_plates_m[0] + 2 * BLANK_TRIM_M,
-                          body_plates_m[1] + 2 * BLANK_TRIM_M), st))
+                          body_plates_m[1] + 2 * BLANK_TRIM_M, st.name), st))
     return out
 
 
@@ -199,7 +214,11 @@ def plan_stock(blanks: list[tuple], bed_m: tuple, sheets: dict | None = None) ->
     groups: dict[str, list] = {}
     kinds: dict[str, StockKind] = {}
     for blank, layer in blanks:
-        kind = stock_kind(layer, sheet_for(layer, sheets), bed_m)
+        if isinstance(layer, StockKind):  # read back from a manifest: only --sheet can change its size
+            size = sheets.get(blank.layer) or (sheets.get("*") if layer.unit != "roll" else None)
+            kind = replace(layer, width_m=size[0], length_m=size[1], assumed=False) if size else layer
+        else:
+            kind = stock_kind(layer, sheet_for(layer, sheets), bed_m)
         if blank.stock_key in kinds and kinds[blank.stock_key] != kind:
             kind = kinds[blank.stock_key]  # one size per stock: the first layer's
         kinds[blank.stock_key] = kind
@@ -302,6 +321,29 @@ def sheet_ops(sheet: StockSheet) -> dict:
 SHEET_OPERATIONS = {"ENGRAVE_LABEL": 7, "CUT_BLANK": 1, "REF_SHEET": 6}
 
 
+def blanks_from_folders(folders) -> tuple[list[tuple], tuple]:
+    """(Blank, StockKind) of every blank in the `legs fab` folders' manifests, and the first one's bed."""
+    out, bed = [], None
+    for folder in folders:
+        path = Path(folder) / "manifest.json"
+        try:
+            man = json.loads(path.read_text())
+        except FileNotFoundError:
+            raise InputError(f"{folder}: no manifest.json (not a `legs fab` folder)") from None
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+            raise InputError(f"{path}: cannot read it ({e})") from None
+        if "stock" not in man or "blanks" not in man:
+            raise InputError(f"{path}: no stock or blanks (written by an older `legs fab`? write the folder again)")
+        kinds = {k["key"]: StockKind.from_json(k, str(path)) for k in man["stock"]["stock"]}
+        bed = bed or tuple(v * 1e-3 for v in man["stock"]["bed_mm"])
+        for b in man["blanks"]:
+            if b["stock_key"] not in kinds:
+                raise InputError(f"{path}: blank {b['name']} names stock {b['stock_key']!r}, which is not listed")
+            out.append((Blank(b["name"], b["stock_key"], b["size_mm"][0] * 1e-3, b["size_mm"][1] * 1e-3, b["layer"]),
+                        kinds[b["stock_key"]]))
+    return out, bed
+
+
 def sheet_stem(sheet: StockSheet, n: int) -> str:
     safe = re.sub(r"[^A-Za-z0-9.]+", "_", f"{sheet.kind.material}_{sheet.kind.thickness_m * 1e3:.4g}mm").strip("_")
     return f"sheet_{n:02d}_{safe}"
@@ -338,4 +380,4 @@ def order_markdown(plan: StockPlan, stems: dict) -> str:
 
 __all__ = ["Blank", "StockKind", "PlacedBlank", "StockSheet", "StockPlan", "plan_stock", "check_plan",
            "layout_blanks", "parse_sheets", "sheet_for", "stock_kind", "stock_key", "sheet_ops", "sheet_stem",
-           "order_markdown", "SHEET_OPERATIONS", "BLANK_TRIM_M", "SAW_GAP_M"]
+           "order_markdown", "SHEET_OPERATIONS", "blanks_from_folders", "BLANK_TRIM_M", "SAW_GAP_M"]

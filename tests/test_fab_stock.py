@@ -127,3 +127,28 @@ def test_a_stack_file_without_sheet_sizes_nests_on_the_bed_and_says_so():
     from fabrication.stock import order_markdown
 
     assert "assumed: the stack gives no size" in order_markdown(plan, {id(plan.sheets[0]): "sheet_01"})
+
+
+def test_legs_stock_nests_several_fab_folders_together(tmp_path, capsys):
+    """`legs stock A B`: the blanks of two designs share the stock sheets (two 0.45 mm blanks on one sheet),
+    no two overlap; a folder that is not a fab folder is one line, exit 2, nothing written."""
+    from laminate.cli import main
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["fab", "0.04", "0.04", "0.5", "0.1", "1.0", "--out", str(a), "--no-preview", "--accept-flags"]) == 0
+    assert main(["fab", "0.04", "0.02", "0.3", "0.1", "1.6", "--out", str(b), "--no-preview"]) == 0
+    capsys.readouterr()
+    out = tmp_path / "stock"
+    assert main(["stock", str(a), str(b), "--sheet", "900x600", "--out", str(out), "--json", "--no-preview"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["blanks"] == 16 and (out / "stock.md").exists() and (out / "manifest.json").exists()
+    thin = [s for s in summary["sheets"] if s["stock"].startswith("G10/FR4 fiberglass sheet 0.45 mm")]
+    assert len(thin) == 1 and len(thin[0]["blanks"]) == 2 and thin[0]["size_mm"] == [900, 600]
+    for s in summary["sheets"]:
+        rects = [box(p["x_mm"], p["y_mm"], p["x_mm"] + p["size_mm"][0], p["y_mm"] + p["size_mm"][1])
+                 for p in s["blanks"]]
+        assert all(r.within(box(0, 0, *s["size_mm"]).buffer(1e-6)) for r in rects)
+        assert all(rects[i].intersection(rects[j]).area < 1e-9 for i in range(len(rects)) for j in range(i))
+    assert main(["stock", str(a), str(tmp_path / "nothing"), "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "no manifest.json" in err and not (tmp_path / "x").exists()
