@@ -16,17 +16,15 @@ MAX_CHORD_ANGLE = math.radians(30.0)
 
 
 def _circle(p0, p1, p2):
-    """Centre and radius of the circle through three points (None if they are collinear)."""
-    ax, ay = p0
-    bx, by = p1
-    cx, cy = p2
-    d = 2 * (ax * (by - cy) + bx * (cy - ay) + cx * (ay - by))
-    if abs(d) < 1e-30:
+    """Centre and radius of the circle through three points (None if they are collinear), by
+    ezdxf.math.ConstructionCircle."""
+    from ezdxf.math import ConstructionCircle, ParallelRaysError
+
+    try:
+        c = ConstructionCircle.from_3p(tuple(p0), tuple(p1), tuple(p2))
+    except (ParallelRaysError, ZeroDivisionError):
         return None
-    ux = ((ax * ax + ay * ay) * (by - cy) + (bx * bx + by * by) * (cy - ay) + (cx * cx + cy * cy) * (ay - by)) / d
-    uy = ((ax * ax + ay * ay) * (cx - bx) + (bx * bx + by * by) * (ax - cx) + (cx * cx + cy * cy) * (bx - ax)) / d
-    c = np.array([ux, uy])
-    return c, float(np.linalg.norm(np.asarray(p0) - c))
+    return np.array([c.center.x, c.center.y]), float(c.radius)
 
 
 def _turns(pts: np.ndarray) -> np.ndarray:

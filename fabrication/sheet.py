@@ -193,7 +193,7 @@ def _label_rings(text: str, x: float, y: float, height_m: float, max_width_m: fl
     return stroke_text(text, x, y, height_m, max_width_m)
 
 
-def _part_labels(placed, parts_layers, cfg) -> tuple[dict, list]:
+def _part_labels(placed, parts_layers) -> tuple[dict, list]:
     """Strokes per layer of every part's segment names and hinge letters, and what was placed.
 
     A label goes on the topmost layer that has the part's material at the label's point (the face
@@ -269,7 +269,7 @@ def build_layout(parts: LegParts, cfg: FabConfig, label: str = "", profile: Lase
     settings = [(profile.setting(l.material.name, l.thickness_m, "cut"),
                  profile.setting(l.material.name, l.thickness_m, "engrave")) for l in parts.layers]
     release_setting = profile.setting("laminate", sum(l.thickness_m for l in parts.layers), "cut")
-    for (cut, _), layer in zip(settings + [(release_setting, None)], list(parts.layers) + [None]):
+    for cut in [c for c, _ in settings] + [release_setting]:
         k = cfg.kerf_for(cut)
         if k >= cfg.moat_m / 2:
             raise InputError(f"--laser {profile.source}: setting {cut.name}'s kerf {k * 1e3:g} mm is too wide for the "
@@ -304,7 +304,7 @@ def build_layout(parts: LegParts, cfg: FabConfig, label: str = "", profile: Lase
     inner_zone = outlines.buffer(1e-7)
     shapely.prepare(inner_zone)
     n_layers = len(parts.layers)
-    part_marks, labels = _part_labels(placed, parts.layers, cfg)
+    part_marks, labels = _part_labels(placed, parts.layers)
     sheets = []
     for idx, layer in enumerate(parts.layers):
         cut_setting, mark_setting = settings[idx]
