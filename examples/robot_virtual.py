@@ -15,7 +15,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from robot.virtual import VirtualRobotProcess
+from robot.virtual_process import VirtualRobotProcess
 
 DESIGN = ["0.08", "0.06", "1.2", "0.0", "1.2"]  # a training design of the shipped policy
 

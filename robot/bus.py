@@ -9,7 +9,10 @@ first and dropped for plain sync read when it fails (older firmware times out on
 
 Ticks <-> radians use a `Calibration`: angle = sign * (ticks - offset_ticks) * 2 pi / 4096 per
 joint; `legs robot calibrate` records offset_ticks with the robot held in its standing pose.
-Every failure raises `BusError` with words saying what failed (a stop reason for the loop).
+Every failure raises `BusError` in the runtime's own words, naming the device ("no answer from
+rl_hip (id 5)", "the port ... went away"), with dynamixel-sdk's text kept after it for diagnosis
+(a stop reason for the loop). Set-up writes are retried (`_retry`, the one retry loop); per-tick
+reads and writes are not (the loop holds the goals and counts missed reads).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import numpy as np
 
 from laminate.errors import InputError
 
+from .protocol import describe_error
 from .control_table import (A_PER_CURRENT_UNIT, BOARD, BOARD_ID, BOARD_READ_ADDRESS,
                             BOARD_READ_LENGTH, CENTRE_TICKS, GRAVITY_LSB_PER_MPS2, GT_ANGULAR_RAD_S_PER_UNIT,
                             GT_POSITION_M_PER_UNIT, GT_QUATERNION_PER_UNIT, GT_VELOCITY_MPS_PER_UNIT,
@@ -40,6 +44,18 @@ CALIBRATION_FORMAT = "legs-robot-calibration"
 
 class BusError(Exception):
     """A bus failure during a run (the loop stops with this text as the reason)."""
+
+
+class SetupStopped(Exception):
+    """A stop was asked for during set-up (nothing more is written; torque stays off)."""
+
+
+def device_name(dxl_id: int, ids=SERVO_IDS, board_id: int = BOARD_ID) -> str:
+    """'rl_hip (id 5)' for a servo, 'the IMU board (id 200)' for the board."""
+    if dxl_id == board_id:
+        return f"the IMU board (id {dxl_id})"
+    ids = tuple(ids)
+    return f"{JOINTS[ids.index(dxl_id)]} (id {dxl_id})" if dxl_id in ids else f"id {dxl_id}"
 
 
 @dataclass(frozen=True)
@@ -166,14 +182,20 @@ class Readings:
     packet_errors: int
     ground_truth: dict | None = None
     read_s: float = 0.0
+    rx_errors: int = 0  # answers the host rejected (bad CRC, garbled) since the bus opened
+    ids: tuple[int, ...] = SERVO_IDS
+
+    def name(self, k: int) -> str:
+        """The k-th servo as 'fl_knee (id 2)'."""
+        return f"{JOINTS[k]} (id {self.ids[k]})"
 
     def hardware_errors(self) -> list[str]:
-        """'fl_knee: overload' per servo with error bits set."""
+        """'fl_knee (id 2): overload' per servo with error bits set."""
         out = []
-        for j, e in zip(JOINTS, self.hardware_error):
+        for k, e in enumerate(self.hardware_error):
             if e:
                 names = [n for bit, n in HW_ERROR_NAMES.items() if int(e) & bit] or [f"0x{int(e):02x}"]
-                out.append(f"{j}: {', '.join(names)}")
+                out.append(f"{self.name(k)}: {', '.join(names)}")
         return out
 
 
@@ -224,6 +246,7 @@ class Bus:
         self.port = None
         self.ph = sdk.PacketHandler(2.0)
         self.notes: list[str] = []
+        self.rx_errors = 0  # answers rejected by the host (bad CRC, garbled), counted for the health check
 
     # -- opening and scanning ----------------------------------------------------------------------
     def open(self) -> "Bus":
@@ -266,27 +289,62 @@ class Bus:
             except Exception:
                 pass
 
-    def _check(self, result: int, error: int, what: str) -> None:
+    def name(self, dxl_id: int) -> str:
+        return device_name(dxl_id, self.cal.ids, self.cal.board_id)
+
+    def words(self, result: int, dxl_id: int | None, what: str) -> str:
+        """A failed transfer in the runtime's words, the SDK's text after it."""
+        sdk = self.sdk
+        who = self.name(dxl_id) if dxl_id is not None else "the servos"
+        if result in (sdk.COMM_RX_TIMEOUT, sdk.COMM_RX_FAIL):
+            text = f"no answer from {who} to the {what}"
+        elif result == sdk.COMM_RX_CORRUPT:
+            text = f"corrupt answer from {who} to the {what} (bus noise?)"
+        elif result == sdk.COMM_PORT_BUSY:
+            text = f"port {self.port_name} still busy with an earlier packet at the {what}"
+        elif result == sdk.COMM_TX_FAIL:
+            text = f"cannot send the {what} on {self.port_name}"
+        else:
+            text = f"{what} failed"
+        return f"{text} ({self.ph.getTxRxResult(result)})"
+
+    def _check(self, result: int, error: int, what: str, dxl_id: int | None = None) -> None:
         if result != self.sdk.COMM_SUCCESS:
-            raise BusError(f"{what}: {self.ph.getTxRxResult(result)}")
+            raise BusError(self.words(result, dxl_id, what))
         if error & 0x7F:
-            raise BusError(f"{what}: {self.ph.getRxPacketError(error)}")
+            raise BusError(f"{self.name(dxl_id) if dxl_id is not None else 'a device'} refused the {what}: "
+                           f"{describe_error(error)} ({self.ph.getRxPacketError(error)})")
 
     def _io(self, fn, *args):
+        """Call dynamixel-sdk; a vanished port or a failure inside the SDK becomes a BusError in our words."""
         try:
             return fn(*args)
-        except (OSError, Exception) as e:  # a closed or vanished port raises from pyserial
-            if isinstance(e, (BusError, InputError)):
-                raise
-            raise BusError(f"port {self.port_name}: {type(e).__name__}: {e}") from None
+        except (BusError, InputError):
+            raise
+        except Exception as e:  # serial.SerialException and OSError from pyserial; IndexError etc. from the SDK
+            if self.port is not None:
+                self.port.is_using = False  # the SDK leaves its port marked busy when it raises
+            if isinstance(e, OSError) or type(e).__name__ == "SerialException" or not Path(self.port_name).exists():
+                raise BusError(f"the port {self.port_name} went away (robot unplugged or powered off, or the "
+                               f"virtual robot stopped) ({type(e).__name__}: {e})") from None
+            raise BusError(f"garbled traffic on {self.port_name}: the bus driver failed "
+                           f"({type(e).__name__} in dynamixel-sdk: {e})") from None
+
+    def _retry(self, call, tries: int = 3):
+        """The one retry loop: call() -> a tuple whose `result` item is the SDK's result; up to `tries` times."""
+        for attempt in range(tries):
+            out = self._io(call)
+            result = out[-2] if len(out) == 3 else out[0]
+            if result == self.sdk.COMM_SUCCESS:
+                break
+            if result == self.sdk.COMM_RX_CORRUPT:
+                self.rx_errors += 1
+        return out
 
     def ping(self, dxl_id: int) -> tuple[int, int] | None:
         """(model number, firmware version) or None when the device does not answer."""
-        for attempt in range(2):
-            model, result, _ = self._io(self.ph.ping, self.port, dxl_id)
-            if result == self.sdk.COMM_SUCCESS:
-                break
-        else:
+        model, result, _ = self._retry(lambda: self.ph.ping(self.port, dxl_id), tries=2)
+        if result != self.sdk.COMM_SUCCESS:
             return None
         try:
             return model, self.read_item(dxl_id, "Firmware Version")
@@ -294,7 +352,8 @@ class Bus:
             return model, -1
 
     def scan(self) -> list[dict]:
-        """Each servo and the board: answers?, model number, firmware, voltage."""
+        """Each servo and the board: answers?, model number, firmware; servos also voltage, torque,
+        bus watchdog and hardware error status."""
         rows = []
         for joint, i in list(zip(JOINTS, self.cal.ids)) + [("imu board", self.cal.board_id)]:
             found = self.ping(i)
@@ -302,15 +361,22 @@ class Bus:
             if found is not None:
                 row["model_number"], row["firmware"] = found
                 if joint != "imu board":
-                    try:
-                        row["voltage_v"] = self.read_item(i, "Present Input Voltage") * V_PER_VOLTAGE_UNIT
-                    except BusError:
-                        row["voltage_v"] = None
+                    for key, item, scale in (("voltage_v", "Present Input Voltage", V_PER_VOLTAGE_UNIT),
+                                             ("torque_on", "Torque Enable", None), ("watchdog", "Bus Watchdog", None),
+                                             ("hardware_error", "Hardware Error Status", None)):
+                        try:
+                            v = self.read_item(i, item)
+                            row[key] = v * scale if scale else v
+                        except BusError:
+                            row[key] = None
+                    if row.get("hardware_error"):
+                        row["hardware_error_names"] = [n for bit, n in HW_ERROR_NAMES.items()
+                                                       if row["hardware_error"] & bit]
             rows.append(row)
         return rows
 
     def require_all(self) -> None:
-        missing = [f"{r['device']} (id {r['id']})" for r in self.scan() if not r["found"]]
+        missing = [self.name(r["id"]) for r in self.scan() if not r["found"]]
         if missing:
             raise BusError(f"no answer from {', '.join(missing)}")
 
@@ -319,35 +385,34 @@ class Bus:
         """Write one item and check its status (set-up and stops, not per tick: a lost answer is retried)."""
         it = table[item]
         fn = {1: self.ph.write1ByteTxRx, 2: self.ph.write2ByteTxRx, 4: self.ph.write4ByteTxRx}[it.size]
-        for attempt in range(tries):
-            result, error = self._io(fn, self.port, dxl_id, it.address, int(value) & ((1 << (8 * it.size)) - 1))
-            if result == self.sdk.COMM_SUCCESS:
-                break
-        self._check(result, error, f"id {dxl_id}: write {item} = {value}")
+        v = int(value) & ((1 << (8 * it.size)) - 1)
+        result, error = self._retry(lambda: fn(self.port, dxl_id, it.address, v), tries)
+        self._check(result, error, f"write of {item} = {value}", dxl_id)
 
     def write_block(self, dxl_id: int, address: int, data: bytes, what: str, tries: int = 3) -> None:
-        for attempt in range(tries):
-            result, error = self._io(self.ph.writeTxRx, self.port, dxl_id, address, len(data), list(data))
-            if result == self.sdk.COMM_SUCCESS:
-                break
-        self._check(result, error, f"id {dxl_id}: write {what}")
+        result, error = self._retry(lambda: self.ph.writeTxRx(self.port, dxl_id, address, len(data), list(data)),
+                                    tries)
+        self._check(result, error, f"write of {what}", dxl_id)
 
     def read_item(self, dxl_id: int, item: str, table=XC330, tries: int = 3) -> int:
         it = table[item]
-        for attempt in range(tries):
-            data, result, error = self._io(self.ph.readTxRx, self.port, dxl_id, it.address, it.size)
-            if result == self.sdk.COMM_SUCCESS:
-                break
-        self._check(result, error, f"id {dxl_id}: read {item}")
+        data, result, error = self._retry(lambda: self.ph.readTxRx(self.port, dxl_id, it.address, it.size), tries)
+        self._check(result, error, f"read of {item}", dxl_id)
         return it.decode(bytes(data))
 
-    def configure(self, setup: ServoSetup) -> None:
-        """Torque off, then return delay 0, position mode, P gain, limits and the indirect block."""
+    def configure(self, setup: ServoSetup, should_stop=lambda: False) -> None:
+        """Torque off, then return delay 0, position mode, P gain, limits and the indirect block.
+
+        `should_stop()` is asked before each servo: a stop asked for during set-up raises SetupStopped
+        (after torque off on every servo)."""
         lo, hi = setup.joint_limits_rad()
         lo_ticks = self.cal.to_ticks(lo - setup.limit_margin_rad)
         hi_ticks = self.cal.to_ticks(hi + setup.limit_margin_rad)
         for k, i in enumerate(self.cal.ids):
             self.write(i, "Torque Enable", 0)
+            if should_stop():
+                self.torque_off_quietly()
+                raise SetupStopped()
             self.write(i, "Bus Watchdog", 0)
             self.write(i, "Return Delay Time", 0)
             self.write(i, "Operating Mode", 3)
@@ -363,8 +428,13 @@ class Bus:
         """Answer timeouts for set-up (long) or for ticks (the SDK's ~34 ms)."""
         self.port.latency_ms = SETUP_LATENCY_MS if setup else TICK_LATENCY_MS
 
-    def torque(self, on: bool) -> None:
+    def torque(self, on: bool, should_stop=lambda: False) -> None:
+        """Torque on or off on every servo; turning on stops (and turns all off again) when
+        `should_stop()` says so between servos (raises SetupStopped)."""
         for i in self.cal.ids:
+            if on and should_stop():
+                self.torque_off_quietly()
+                raise SetupStopped()
             self.write(i, "Torque Enable", 1 if on else 0)
 
     def set_watchdog(self, seconds: float) -> None:
@@ -383,6 +453,15 @@ class Bus:
                 failed.append(str(e))
         return failed
 
+    def first_read(self, tries: int = 3) -> "Readings":
+        """The first good read of a run (retried: the bus has just been busy with set-up)."""
+        for attempt in range(tries):
+            try:
+                return self.read()
+            except BusError as e:
+                last = e
+        raise BusError(f"no good first read ({last})")
+
     # -- per tick ---------------------------------------------------------------------------------
     def read(self) -> Readings:
         """One sync read of every servo's block and one read of the board's IMU and ground truth."""
@@ -391,6 +470,8 @@ class Bus:
         if self.fast:
             result = self._io(self.sync_read.fastSyncRead)
             if result != sdk.COMM_SUCCESS:  # this tick falls back; three failures in a row drop fast sync read
+                if result == sdk.COMM_RX_CORRUPT:
+                    self.rx_errors += 1
                 self.fast_failures += 1
                 if self.fast_failures >= 3:
                     self.fast = False
@@ -403,11 +484,19 @@ class Bus:
         else:
             result = self._io(self.sync_read.txRxPacket)
         if result != sdk.COMM_SUCCESS:
-            raise BusError(f"missed read: servo sync read failed ({self.ph.getTxRxResult(result)})")
+            if result == sdk.COMM_RX_CORRUPT:
+                self.rx_errors += 1
+            # plain sync read: the answers come in id order and the SDK stops at the first bad one
+            failed = next((i for i in self.cal.ids if len(self.sync_read.data_dict.get(i) or []) == 0), None)
+            self._io(self.port.clearPort)
+            raise BusError("missed read: " + self.words(result, failed, "sync read"))
         data, result, error = self._io(self.ph.readTxRx, self.port, self.cal.board_id, BOARD_READ_ADDRESS,
                                        BOARD_READ_LENGTH)
         if result != sdk.COMM_SUCCESS or len(data) != BOARD_READ_LENGTH:
-            raise BusError(f"missed read: IMU board read failed ({self.ph.getTxRxResult(result)})")
+            if result == sdk.COMM_RX_CORRUPT:
+                self.rx_errors += 1
+            self._io(self.port.clearPort)
+            raise BusError("missed read: " + self.words(result, self.cal.board_id, "read"))
         read_s = time.perf_counter() - t
         raw = {i: bytes(self.sync_read.data_dict[i]) for i in self.cal.ids}
         cols = {name: np.array([_decode(raw[i], name, SERVO_READ_OFFSETS[name]) for i in self.cal.ids])
@@ -440,7 +529,7 @@ class Bus:
             gravity_mps2=self.cal.imu_to_body(gravity), gyro_rad_s=self.cal.imu_to_body(gyro),
             imu_status=b("IMU Status"), imu_calibration=b("IMU Calibration Status"),
             imu_samples=b("Sample Counter"), packet_errors=b("Packet Error Count"), ground_truth=truth,
-            read_s=read_s)
+            read_s=read_s, rx_errors=self.rx_errors, ids=tuple(self.cal.ids))
 
     def write_goals(self, angle_rad: np.ndarray) -> float:
         """One sync write of all goal positions (radians -> ticks); returns its duration (s)."""
@@ -450,5 +539,5 @@ class Bus:
             self.sync_write.changeParam(i, list(int(v).to_bytes(4, "little", signed=True)))
         result = self._io(self.sync_write.txPacket)
         if result != self.sdk.COMM_SUCCESS:
-            raise BusError(f"goal write failed ({self.ph.getTxRxResult(result)})")
+            raise BusError(self.words(result, None, "goal sync write"))
         return time.perf_counter() - t

@@ -1,4 +1,7 @@
-"""`legs robot scan | run | replay | virtual | calibrate` (thin: the work is in robot.bus, loop, log, virtual)."""
+"""`legs robot scan | run | replay | virtual | calibrate` (thin: the work is in robot.bus, loop, log, virtual).
+
+The options shared with `legs robot trials` are robot.cli_options'.
+"""
 
 from __future__ import annotations
 
@@ -9,13 +12,8 @@ import sys
 
 from laminate.errors import InputError
 
-def _design(args) -> list[float]:
-    """The five design values the leg options name (the same options, checks and messages as every
-    leg-taking command: laminate.resolve). Nothing is solved: the runtime needs only the design vector."""
-    from laminate.resolve import leg_request
-
-    return [float(x) for x in leg_request(args).design.as_array()]
-
+from .cli_options import (check_calibration, design_values, flag_error, open_bus, port_arguments, run_config,
+                          safety_arguments)
 
 def _leg(args, contract: dict | None = None):
     """The solved leg the leg options name (laminate.resolve; exit 1 when no valid leg exists). With a
@@ -32,44 +30,8 @@ def _leg(args, contract: dict | None = None):
     return resolve_leg(args).leg
 
 
-def safety_arguments(p) -> None:
-    """The safety and timing options of every command that runs a policy on the robot."""
-    p.add_argument("--soft-start", type=float, default=2.0, metavar="S", help="ramp to standing (default 2 s)")
-    p.add_argument("--tilt-limit", type=float, default=45.0, metavar="DEG", help="stop beyond this tilt (default 45)")
-    p.add_argument("--min-voltage", type=float, default=9.9, metavar="V",
-                   help="stop below this battery voltage (default 9.9 V)")
-    p.add_argument("--max-temperature", type=float, default=70.0, metavar="C",
-                   help="stop above this servo temperature (default 70 C)")
-    p.add_argument("--watchdog", type=float, default=0.1, metavar="S", help="servo bus watchdog (default 0.1 s)")
-    p.add_argument("--max-missed-reads", type=int, default=3, metavar="N",
-                   help="stop after N missed reads in a row (default 3; the ones before hold the last goals)")
-    p.add_argument("--sensor-delay", type=float, default=None, metavar="S",
-                   help="extra delay of the sensed terms (default: the contract's robot.sensor_delay_s, 0)")
-
-
-def run_config(args, contract: dict, duration_s):
-    """The loop's RunConfig from the safety options and the policy's contract."""
-    from .loop import RunConfig
-    from .safety import SafetyConfig
-
-    delay = args.sensor_delay
-    if delay is None:
-        delay = float(contract.get("conventions", {}).get("robot", {}).get("sensor_delay_s", 0.0))
-    return RunConfig(duration_s=duration_s, watchdog_s=args.watchdog, sensor_delay_s=delay,
-                     safety=SafetyConfig(soft_start_s=args.soft_start, tilt_limit_rad=math.radians(args.tilt_limit),
-                                         min_voltage_v=args.min_voltage, max_temperature_c=args.max_temperature,
-                                         max_missed_reads=args.max_missed_reads))
-
-
-def _calibration(path):
-    from .bus import Calibration
-    return Calibration() if path is None else Calibration.load(path)
-
-
-def _port_args(p, required=True):
-    p.add_argument("--port", required=required, metavar="PORT", help="serial device (e.g. /dev/ttyACM0) or a virtual robot's --link")
-    p.add_argument("--baud", type=int, default=1_000_000, help="bus baud rate (default 1000000)")
-    p.add_argument("--calibration", default=None, metavar="FILE", help="calibration JSON of `legs robot calibrate`")
+def _say(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
 
 
 def register(sub) -> None:
@@ -79,18 +41,21 @@ def register(sub) -> None:
     rs = add_group(sub, "robot", help="run a policy on the robot (or the virtual robot): scan, run, replay, "
                                       "virtual, calibrate")
 
-    p = rs.add_parser("scan", help="ping servos 1-8 and the IMU board: models, firmware, voltage")
-    _port_args(p)
+    p = rs.add_parser("scan", help="ping servos 1-8 and the IMU board: models, firmware, voltage, torque, "
+                                   "watchdog and hardware-error state")
+    port_arguments(p)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_scan)
 
     p = rs.add_parser("run", help="run a policy at 100 Hz with soft start, safety stops and a tick log")
-    _port_args(p)
+    port_arguments(p)
     p.add_argument("--policy", required=True, metavar="POLICY", help="exported policy folder or 'shipped'")
     add_leg_arguments(p)
-    p.add_argument("--vx", type=float, default=None, help="forward velocity command (m/s)")
-    p.add_argument("--wz", type=float, default=None, help="yaw rate command (rad/s)")
-    p.add_argument("--teleop", action="store_true", help="command from the keyboard (or a gamepad with pygame)")
+    p.add_argument("--vx", type=float, default=None,
+                   help="forward velocity command (m/s; within the range the policy was trained on)")
+    p.add_argument("--wz", type=float, default=None, help="yaw rate command (rad/s; within the trained range)")
+    p.add_argument("--teleop", action="store_true", help="command from the keyboard (or a gamepad with pygame); "
+                                                         "clamped to the trained range")
     p.add_argument("--log", required=True, metavar="FILE", help="tick log to write (JSON Lines)")
     p.add_argument("--duration", type=float, default=None, metavar="S", help="seconds of policy (default: until stopped)")
     safety_arguments(p)
@@ -113,46 +78,70 @@ def register(sub) -> None:
     p.add_argument("--missing", type=int, nargs="*", default=(), metavar="ID", help="ids that do not answer")
     p.add_argument("--start-roll-deg", type=float, default=0.0, help="start rolled by this angle (degrees, default 0)")
     p.add_argument("--imu-fault", choices=["zeros"], default=None, help="the IMU reports zeros")
+    p.add_argument("--fault", action="append", default=[], metavar="KIND[:ID]@S",
+                   help="inject a fault S seconds after torque first goes on (repeatable): torque-off:ID, reboot:ID, "
+                        "imu-freeze, drop:ID, junk-in, junk-out, brownout")
+    p.add_argument("--servo-baud", type=int, default=1_000_000,
+                   help="the servos' baud rate (default 1000000; new servos ship at 57600 and then do not answer "
+                        "the board's 1 Mbps bus)")
+    p.add_argument("--sensor-latency", type=float, default=None, metavar="S",
+                   help="what the servos and the IMU report is the state S s ago (default: the policy contract's "
+                        "latency.sensor_latency_s, the trained latency's mean; 0 turns it off)")
+    p.add_argument("--start-knee-deg", type=float, default=0.0, metavar="DEG",
+                   help="start with the knees this far from standing (a robot not held standing; default 0)")
     p.add_argument("--stats", default=None, metavar="FILE", help="write the bus counters as JSON when stopped")
     p.set_defaults(func=cmd_virtual)
 
-    p = rs.add_parser("calibrate", help="record the standing pose: hold the robot standing, torque off")
-    _port_args(p)
+    p = rs.add_parser("calibrate", help="record the standing pose: hold the robot standing, torque off (a pose "
+                                        "far from the model's standing pose or at a joint limit is refused)")
+    port_arguments(p)
     add_leg_arguments(p)  # the leg whose standing pose is recorded
     p.add_argument("--out", required=True, metavar="FILE", help="calibration JSON to write")
     p.add_argument("--signs", type=int, nargs=8, default=None, metavar="S", help="8 joint signs (1 or -1)")
+    p.add_argument("--tolerance-deg", type=float, default=10.0, metavar="DEG",
+                   help="largest difference of a joint from the model's standing pose (default 10 deg)")
     p.set_defaults(func=cmd_calibrate)
 
     from .trial_commands import register_analysis  # `legs robot trials` and `legs robot analyse`
     register_analysis(rs)
 
 
-def _open_bus(args, fast=True):
-    from .bus import Bus
-    return Bus(args.port, _calibration(args.calibration), baud=args.baud, fast_sync_read=fast).open()
-
-
 def cmd_scan(args) -> int:
+    from .bringup import scan_advice
     from .bus import BusError
 
-    bus = _open_bus(args)
+    bus = open_bus(args)
     try:
         rows = bus.scan()
     except BusError as e:
         raise InputError(f"scan: {e}") from None
     finally:
         bus.close()
+    advice = scan_advice(rows, args.baud, args.port)
     if args.json:
-        print(json.dumps({"port": args.port, "devices": rows, "notes": bus.notes}))
+        print(json.dumps({"port": args.port, "baud": args.baud, "devices": rows, "notes": bus.notes,
+                          "advice": advice}))
     else:
         for r in rows:
-            if r["found"]:
-                volts = f", {r['voltage_v']:.1f} V" if r.get("voltage_v") is not None else ""
-                print(f"id {r['id']:3d} {r['device']:9s}: model {r['model_number']}, firmware {r['firmware']}{volts}")
-            else:
+            if not r["found"]:
                 print(f"id {r['id']:3d} {r['device']:9s}: no answer")
+                continue
+            line = f"id {r['id']:3d} {r['device']:9s}: model {r['model_number']}, firmware {r['firmware']}"
+            if r["device"] != "imu board":
+                v = r.get("voltage_v")
+                wd = r.get("watchdog")
+                hw = r.get("hardware_error")
+                line += (f", {v:.1f} V" if v is not None else ", ? V")
+                line += f", torque {'on' if r.get('torque_on') else 'off'}"
+                line += (", watchdog " + ("error (-1)" if wd == -1 else "off" if wd == 0 else
+                                          f"{wd * 20} ms" if wd is not None else "?"))
+                line += (", hardware error " + ", ".join(r.get("hardware_error_names", []) or [hex(hw)])
+                         if hw else ", no hardware error")
+            print(line)
         for n in bus.notes:
             print(f"note: {n}")
+        for a in advice:
+            print(f"hint: {a}")
     return 0 if all(r["found"] for r in rows) else 1
 
 
@@ -161,10 +150,13 @@ def cmd_calibrate(args) -> int:
 
     from simulate.observation import q_offset
 
-    from .bus import DEFAULT_SIGNS, BusError, Calibration
+    from .bringup import check_standing_pose
+    from .bus import DEFAULT_SIGNS, BusError, Calibration, ServoSetup
 
-    design = _design(args)
-    bus = _open_bus(args)
+    design = design_values(args)
+    if not (math.isfinite(args.tolerance_deg) and 0 < args.tolerance_deg <= 90):
+        raise InputError(f"--tolerance-deg: must be in (0, 90], got {args.tolerance_deg}")
+    bus = open_bus(args)
     try:
         bus.require_all()
         bus.torque_off_quietly()
@@ -174,7 +166,15 @@ def cmd_calibrate(args) -> int:
     finally:
         bus.close()
     standing = q_offset(design[2])[0]
-    cal = Calibration.from_standing(ticks, standing, signs=tuple(args.signs or DEFAULT_SIGNS),
+    signs = tuple(args.signs or DEFAULT_SIGNS)
+    lower, upper = ServoSetup(knee_range_rad=design[2]).joint_limits_rad()
+    problems = check_standing_pose(ticks, standing, lower, upper, signs, bus.cal.ids,
+                                   tolerance_rad=math.radians(args.tolerance_deg))
+    if problems:
+        raise InputError(f"calibrate: not the standing pose, nothing written: {problems[0]}"
+                         + (f" (and {len(problems) - 1} more joint(s): {'; '.join(problems[1:])})"
+                            if len(problems) > 1 else ""))
+    cal = Calibration.from_standing(ticks, standing, signs=signs,
                                     ids=bus.cal.ids, board_id=bus.cal.board_id, imu_axes=bus.cal.imu_axes,
                                     source=f"legs robot calibrate on {args.port}")
     cal.save(args.out)
@@ -182,46 +182,56 @@ def cmd_calibrate(args) -> int:
     return 0
 
 
+def run_header(args, folder, contract, design, mode, bus, config, limits) -> dict:
+    """The tick log's header of a run (or a trial)."""
+    return {"port": args.port, "policy": str(folder), "design": design, "command_mode": mode,
+            "rate_hz": contract["control_rate_hz"], "calibration": bus.cal.to_dict(),
+            "calibrated": args.calibration is not None, "safety": config.safety.__dict__,
+            "watchdog_s": config.watchdog_s, "sensor_delay_s": config.sensor_delay_s,
+            "duration_s": config.duration_s, "soft_start_s": config.safety.soft_start_s,
+            "command_limits": limits.to_dict() if limits is not None else None,
+            "observation_labels": [lab for t in contract["observation"]["terms"] for lab in t["labels"]]}
+
+
 def cmd_run(args) -> int:
-    from .bus import BusError, ServoSetup
+    from .bus import ServoSetup
+    from .command_limits import command_limits
     from .log import TickLog
     from .loop import OnnxPolicy, load_contract, policy_folder, run
     from .teleop import FixedCommand, Keyboard, interactive, teleop_source
 
-    design = _design(args)
+    design = design_values(args)
     if args.teleop and (args.vx is not None or args.wz is not None):
         raise InputError("--teleop: give either --teleop or --vx/--wz, not both")
     folder = policy_folder(args.policy)
     contract = load_contract(folder)
     config = run_config(args, contract, args.duration)
-    delay = config.sensor_delay_s
+    limits = command_limits(contract)
+    vx, wz = args.vx or 0.0, args.wz or 0.0
+    if limits is not None and not args.teleop:
+        try:
+            limits.check(vx, wz)
+        except InputError as e:
+            raise flag_error(e) from None
+    check_calibration(args, _say)
     setup = ServoSetup(knee_range_rad=design[2], watchdog_s=args.watchdog)
     policy = OnnxPolicy(folder, contract)
-    bus = _open_bus(args, fast=not args.no_fast_sync_read)
     stop_flag: list = []
     handlers = {s: signal.signal(s, lambda n, _f: stop_flag.append(signal.Signals(n).name))
                 for s in (signal.SIGINT, signal.SIGTERM)}
+    bus = open_bus(args, fast=not args.no_fast_sync_read)
     try:
-        try:
-            bus.require_all()
-            bus.configure(setup)
-        except BusError as e:
-            raise InputError(f"run: {e}") from None
         if args.teleop:
-            source, mode = teleop_source()
+            source, mode = teleop_source(limits)
         else:
-            source = FixedCommand(args.vx or 0.0, args.wz or 0.0, Keyboard() if interactive() else None)
-            mode = f"fixed v_x {args.vx or 0.0:g} m/s, w_z {args.wz or 0.0:g} rad/s"
-        header = {"port": args.port, "policy": str(folder), "design": design, "command_mode": mode,
-                  "rate_hz": contract["control_rate_hz"], "calibration": bus.cal.to_dict(),
-                  "safety": config.safety.__dict__, "watchdog_s": args.watchdog, "sensor_delay_s": delay,
-                  "duration_s": args.duration, "soft_start_s": args.soft_start,
-                  "observation_labels": [lab for t in contract["observation"]["terms"] for lab in t["labels"]]}
-        log = TickLog(args.log, header)
-        say = lambda msg: print(msg, file=sys.stderr, flush=True)  # noqa: E731
-        say(f"robot: {mode}; soft start {args.soft_start:g} s; logging to {args.log}")
+            source = FixedCommand(vx, wz, Keyboard() if interactive() else None)
+            mode = f"fixed v_x {vx:g} m/s, w_z {wz:g} rad/s"
+        log = TickLog(args.log, run_header(args, folder, contract, design, mode, bus, config, limits))
+        _say(f"robot: {mode}; soft start {args.soft_start:g} s; logging to {args.log}")
+        _say(f"robot: setting up the servos on {args.port}")
         try:
-            result = run(bus, policy, contract, design, source, log, config, stop_flag, setup, say=say)
+            result = run(bus, policy, contract, design, source, log, config, stop_flag, setup, say=_say,
+                         limits=limits)
         finally:
             source.close()
     finally:
@@ -230,7 +240,9 @@ def cmd_run(args) -> int:
         bus.close()
     for n in result["notes"]:
         print(f"note: {n}", file=sys.stderr)
-    return 0 if result["kind"] in ("done", "signal", "estop") else 1
+    if result["kind"] == "setup":
+        raise InputError(f"run: {result['reason']}")
+    return 0 if result["kind"] in ("done", "stop", "signal", "estop") else 1
 
 
 def cmd_replay(args) -> int:
@@ -255,25 +267,35 @@ def cmd_replay(args) -> int:
 
 
 def cmd_virtual(args) -> int:
-    from .virtual import VirtualOptions, VirtualRobot, serve, virtual_model
+    from pathlib import Path
 
-    options = VirtualOptions(battery_v=args.battery_v, temperature_c=args.temperature_c,
-                             missing_ids=tuple(args.missing), start_roll_rad=math.radians(args.start_roll_deg),
-                             imu_fault=args.imu_fault)
+    from .faults import parse_fault
+    from .loop import load_contract, policy_folder
+    from .virtual import VirtualOptions, VirtualRobot, virtual_model
+    from .virtual_server import serve
+
     if args.duration is not None and not args.duration > 0:
         raise InputError(f"--duration: must be > 0 s, got {args.duration}")
-    from pathlib import Path
     link = Path(args.link)
     if not link.parent.is_dir() or (link.exists() and not link.is_symlink()):
         raise InputError(f"--link: {link} must be a new name (or an old link) in an existing folder")
     contract = None
     if args.policy is not None:
-        from .loop import load_contract, policy_folder
         contract = load_contract(policy_folder(args.policy))
+    latency = args.sensor_latency
+    if latency is None:  # the trained latency's mean (the shipped policy's contract when none is named)
+        c = contract if contract is not None else load_contract(policy_folder("shipped"))
+        latency = float(c.get("latency", {}).get("sensor_latency_s", 0.0))
+    options = VirtualOptions(battery_v=args.battery_v, temperature_c=args.temperature_c,
+                             missing_ids=tuple(args.missing), start_roll_rad=math.radians(args.start_roll_deg),
+                             imu_fault=args.imu_fault, faults=tuple(parse_fault(f) for f in args.fault),
+                             servo_baud=args.servo_baud, sensor_latency_s=latency,
+                             start_knee_offset_rad=math.radians(args.start_knee_deg))
     robot = VirtualRobot(virtual_model(_leg(args, contract)), options)
     stats = serve(robot, args.link, duration_s=args.duration)
     summary = {k: v for k, v in stats.__dict__.items()}
     summary["sim_time_s"] = float(robot.data.time)
+    summary["sensor_latency_s"] = latency
     summary["body_position_m"] = [float(x) for x in robot.data.qpos[robot.layout.root_qpos[0:3]]]
     print(json.dumps(summary), file=sys.stderr, flush=True)
     if args.stats:

@@ -6,11 +6,18 @@ Then one line per tick: {"tick", "phase" ("soft_start" | "policy"), "t_s" (tick 
 run began, monotonic), "deadline_s", "read_s", "infer_s", "write_s", "command" [v_x, w_z],
 "obs" (policy input, or null in the soft start), "action" (or null), "goal_rad" (8),
 "position_rad", "velocity_rad_s", "current_a", "voltage_v", "temperature_c" (8 each),
-"hardware_error" (8), "gravity_mps2", "gyro_rad_s" (IMU in body axes), "ground_truth"
-({"time_s", "position_m", "quat_wxyz", "velocity_mps", "angular_velocity_rad_s"} from the virtual
-robot's board, or null)}.
+"hardware_error", "torque_on", "watchdog" (8 each: the servos' Hardware Error Status, Torque
+Enable and Bus Watchdog as read back), "packet_errors" (the board's Packet Error Count),
+"rx_errors" (answers the host rejected so far), "imu_samples" (the board's Sample Counter),
+"gravity_mps2", "gyro_rad_s" (IMU in body axes), "ground_truth" ({"time_s", "position_m",
+"quat_wxyz", "velocity_mps", "angular_velocity_rad_s"} from the virtual robot's board, or null),
+"skipped" (deadlines skipped just before this tick), "overrun" (the tick ended after the next
+deadline), "warning" (a command clamped to the trained range; only when there is one)}; "phase"
+is "soft_start", "policy" or "settle" (the ramp to standing of a non-emergency stop).
 A tick whose read failed has "missed_read" (the reason) instead of the readings (goals held).
-Last line: {"stop": {"reason", "kind" ("done" | "signal" | "estop" | "fault"), "ticks", "t_s"}}.
+Lines {"note": {...}} (e.g. the scheduling granted) are collected into the header's "notes".
+Last line: {"stop": {"reason", "kind" ("done" | "stop" | "signal" | "estop" | "fault" | "setup"),
+"ticks", "t_s", "skipped_ticks", "torque_was_on"}}.
 A log cut short (host killed) has no stop line; it reads as stopped with reason "log ends without a stop".
 """
 
@@ -62,8 +69,11 @@ class TickLog:
         self._line(_clean(record))
         self.ticks += 1
 
-    def stop(self, reason: str, kind: str, t_s: float) -> None:
-        self._line({"stop": {"reason": reason, "kind": kind, "ticks": self.ticks, "t_s": t_s}})
+    def note(self, note: dict) -> None:
+        self._line({"note": _clean(note)})
+
+    def stop(self, reason: str, kind: str, t_s: float, **extra) -> None:
+        self._line({"stop": {"reason": reason, "kind": kind, "ticks": self.ticks, "t_s": t_s, **_clean(extra)}})
 
     def close(self) -> None:
         self.file.close()
@@ -86,6 +96,7 @@ def read_log(path: str | Path) -> tuple[dict, list[dict], dict]:
     if head.get("version") != LOG_VERSION:
         raise InputError(f"LOG: {path} has version {head.get('version')!r}; this reader knows {LOG_VERSION}")
     ticks, stop = [], None
+    header = dict(head["header"])
     for k, line in enumerate(lines[1:], start=2):
         try:
             obj = json.loads(line)
@@ -95,12 +106,14 @@ def read_log(path: str | Path) -> tuple[dict, list[dict], dict]:
             raise InputError(f"LOG: {path} line {k} is not JSON") from None
         if "stop" in obj:
             stop = obj["stop"]
+        elif "note" in obj:
+            header.setdefault("notes", []).append(obj["note"])
         else:
             ticks.append(obj)
     if stop is None:
         stop = {"reason": "log ends without a stop (the host was killed?)", "kind": "cut", "ticks": len(ticks),
                 "t_s": ticks[-1]["t_s"] if ticks else 0.0}
-    return head["header"], ticks, stop
+    return header, ticks, stop
 
 
 def _column(ticks: list[dict], key: str, width: int | None = None) -> np.ndarray:
@@ -121,9 +134,20 @@ def summarise(header: dict, ticks: list[dict], stop: dict) -> dict:
 def _summarise(header: dict, ticks: list[dict], stop: dict) -> dict:
     rate = float(header.get("rate_hz", 100.0))
     out = {"ticks": len(ticks), "duration_s": 0.0, "period_error_p50_ms": None, "period_error_p99_ms": None,
-           "stop_reason": stop.get("reason"), "stop_kind": stop.get("kind"), "policy_ticks": 0, "missed_reads": 0}
+           "stop_reason": stop.get("reason"), "stop_kind": stop.get("kind"), "policy_ticks": 0, "missed_reads": 0,
+           "skipped_ticks": int(sum(int(tk.get("skipped") or 0) for tk in ticks)),
+           "overrun_ticks": int(sum(1 for tk in ticks if tk.get("overrun"))), "settle_ticks": 0,
+           "warnings": len({tk["warning"] for tk in ticks if tk.get("warning")})}
+    if ticks or out["skipped_ticks"]:
+        run = out["skipped_ticks"] + len(ticks)
+        out["skipped_share"] = out["skipped_ticks"] / run if run else 0.0
     if not ticks:
         return out
+    out["settle_ticks"] = sum(1 for tk in ticks if tk.get("phase") == "settle")
+    pe = [(tk.get("packet_errors"), tk.get("rx_errors")) for tk in ticks if tk.get("packet_errors") is not None]
+    if pe:
+        out["packet_errors"] = int((pe[-1][0] - pe[0][0]) % 0x10000)  # counted by the board during the run
+        out["rx_errors"] = int((pe[-1][1] or 0) - (pe[0][1] or 0))  # answers the host rejected during the run
     t = _column(ticks, "t_s")
     out["duration_s"] = float(t[-1] - t[0] + 1.0 / rate)
     if len(t) > 1:

@@ -2,7 +2,8 @@
 
 Packet: FF FF FD 00 | ID | LEN_L LEN_H | INST | PARAMS... | CRC_L CRC_H, where LEN counts INST,
 the (stuffed) parameters and the CRC, and the CRC-16 (polynomial 0x8005, initial 0, not reflected)
-covers everything before it. Byte stuffing: inside INST and the parameters, every FF FF FD
+covers everything before it. The CRC and the stuffing are dynamixel-sdk's own (updateCRC,
+addStuffing, removeStuffing); this module frames packets and parses a byte stream around them. Byte stuffing: inside INST and the parameters, every FF FF FD
 (looking back into the unstuffed bytes, the length field included) is followed by an extra FD,
 and a receiver drops an FD that follows FF FF FD.
 
@@ -37,53 +38,42 @@ ERROR_NAMES = {ERR_RESULT_FAIL: "result fail", ERR_INSTRUCTION: "instruction err
 MAX_PACKET_LENGTH = 1024  # largest LEN accepted by the parser
 
 
-def _crc_table() -> tuple[int, ...]:
-    table = []
-    for i in range(256):
-        c = i << 8
-        for _ in range(8):
-            c = ((c << 1) ^ 0x8005) if c & 0x8000 else (c << 1)
-        table.append(c & 0xFFFF)
-    return tuple(table)
+def _sdk():
+    from dynamixel_sdk import PacketHandler
+    return PacketHandler(2.0)
 
 
-_CRC_TABLE = _crc_table()
+_SDK = _sdk()
 
 
 def crc16(data: bytes | bytearray, crc: int = 0) -> int:
-    """Protocol 2.0 CRC-16 of data (continuing from `crc`)."""
-    t = _CRC_TABLE
-    for b in data:
-        crc = ((crc << 8) ^ t[((crc >> 8) ^ b) & 0xFF]) & 0xFFFF
-    return crc
+    """Protocol 2.0 CRC-16 of data (continuing from `crc`): dynamixel-sdk's updateCRC."""
+    return _SDK.updateCRC(crc, data, len(data))
 
 
 def stuff(prefix: bytes, body: bytes) -> bytes:
-    """Byte-stuff `body` (instruction + parameters); `prefix` is what precedes it (header, ID, length)."""
+    """Byte-stuff `body` (instruction + parameters); `prefix` is what precedes it (header, ID, length).
+
+    dynamixel-sdk's addStuffing does the stuffing (its return value: the SDK's own txPacket drops it
+    when the packet grows, which is why the SDK sends such packets unstuffed)."""
     if b"\xff\xff\xfd" not in prefix[-2:] + body:
         return bytes(body)
-    raw = prefix[-2:] + body
-    out = bytearray()
-    for i, b in enumerate(body):
-        out.append(b)
-        if b == 0xFD and raw[i] == 0xFF and raw[i + 1] == 0xFF:
-            out.append(0xFD)
-    return bytes(out)
+    n = len(body) + 2
+    raw = list(prefix[:5]) + [n & 0xFF, n >> 8] + list(body) + [0, 0]
+    out = _SDK.addStuffing(raw)
+    length = out[5] | (out[6] << 8)
+    return bytes(out[7:7 + length - 2])
 
 
 def unstuff(prefix: bytes, body: bytes) -> bytes:
-    """Undo `stuff`: drop the FD that follows FF FF FD (looking back into the kept bytes)."""
+    """Undo `stuff` (dynamixel-sdk's removeStuffing): drop the FD that follows FF FF FD."""
     if b"\xfd\xfd" not in body:
         return bytes(body)
-    out = bytearray(prefix[-2:])
-    i = 0
-    while i < len(body):
-        b = body[i]
-        out.append(b)
-        if b == 0xFD and out[-3] == 0xFF and out[-2] == 0xFF and i + 1 < len(body) and body[i + 1] == 0xFD:
-            i += 1  # skip the stuffed FD
-        i += 1
-    return bytes(out[2:])
+    n = len(body) + 2
+    raw = list(prefix[:5]) + [n & 0xFF, n >> 8] + list(body) + [0, 0]
+    out = _SDK.removeStuffing(raw)
+    length = out[5] | (out[6] << 8)
+    return bytes(out[7:7 + length - 2])
 
 
 def packet(dxl_id: int, instruction: int, params: bytes = b"", *, stuffing: bool = True) -> bytes:

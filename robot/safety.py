@@ -1,9 +1,11 @@
-"""Safety of a run: soft start, goal clamps and rate limit, and the stop conditions, each with its reason.
+"""Safety of a run: soft start, settle, goal clamps and rate limit, and the stateless stop conditions.
 
-Stops: tilt beyond `tilt_limit_rad`, a NaN (or infinite) observation or action, a missed read
-(`max_missed_reads` in a row; the ones before hold the last goals), a servo's hardware error status, battery voltage below
-`min_voltage_v`, a servo above `max_temperature_c`, an IMU that reports an error, a servo whose
-torque went off or whose bus watchdog fired. Signals and the e-stop key stop from the loop.
+Stops here: tilt beyond `tilt_limit_rad`, a NaN (or infinite) observation or action, a servo's
+hardware error status, a bus watchdog that fired, battery voltage below `min_voltage_v`, a servo
+above `max_temperature_c`, an IMU that reports an error; each reason names the servo ("fr_knee
+(id 4)") or device. The checks that need history (torque read back off, a reboot, a frozen IMU,
+packet errors, skipped deadlines, missed reads) are robot.health's. Signals, the e-stop key and
+the settle stop come from the loop.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import numpy as np
 
 from laminate.errors import InputError
 
-from .bus import JOINTS, Readings
+from .bus import Readings
 
 
 @dataclass(frozen=True)
@@ -23,21 +25,35 @@ class SafetyConfig:
     """Limits of a run (SI)."""
 
     soft_start_s: float = 2.0
+    settle_s: float = 0.5  # non-emergency stops ramp to standing over this before torque off (0: cut at once)
     max_goal_rate_rad_s: float = 30.0
     tilt_limit_rad: float = math.radians(45.0)
     min_voltage_v: float = 9.9  # 3S pack at 3.3 V per cell
     max_temperature_c: float = 70.0
     max_missed_reads: int = 3
+    # real time: stop when more than this share of the last skip_window_ticks deadlines was skipped. The
+    # policy was trained at 100 Hz with +-5 ms of jitter; a skipped deadline is a 10 ms hole, and one in
+    # five for a second is a 80 Hz controller with gaps, outside what it was trained for.
+    max_skipped_share: float = 0.2
+    skip_window_ticks: int = 100
+    # health: the IMU's sample counter (100 Hz) must advance within this many ticks (0.1 s at 100 Hz)
+    imu_stale_ticks: int = 10
+    # health: bad packets (the board's count of corrupt instruction packets plus the host's count of
+    # corrupt answers) within the last second; a clean bus has none
+    max_packet_errors_per_s: int = 5
 
     def __post_init__(self):
-        checks = (("soft_start_s", 0.0, 60.0), ("max_goal_rate_rad_s", 0.1, 1000.0), ("tilt_limit_rad", 0.0, math.pi),
-                  ("min_voltage_v", 0.0, 14.0), ("max_temperature_c", 0.0, 100.0))
+        checks = (("soft_start_s", 0.0, 60.0), ("settle_s", 0.0, 10.0), ("max_goal_rate_rad_s", 0.1, 1000.0),
+                  ("tilt_limit_rad", 0.0, math.pi), ("min_voltage_v", 0.0, 14.0), ("max_temperature_c", 0.0, 100.0),
+                  ("max_skipped_share", 0.0, 1.0))
         for name, lo, hi in checks:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
                 raise InputError(f"safety {name}: must be in [{lo:g}, {hi:g}], got {v!r}")
-        if not (isinstance(self.max_missed_reads, int) and self.max_missed_reads >= 1):
-            raise InputError(f"safety max_missed_reads: must be an integer >= 1, got {self.max_missed_reads!r}")
+        for name in ("max_missed_reads", "skip_window_ticks", "imu_stale_ticks", "max_packet_errors_per_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v >= 1):
+                raise InputError(f"safety {name}: must be an integer >= 1, got {v!r}")
 
 
 def tilt_rad(gravity_dir_body: np.ndarray) -> float:
@@ -50,17 +66,17 @@ def reading_fault(r: Readings, config: SafetyConfig) -> str | None:
     errors = r.hardware_errors()
     if errors:
         return f"hardware error status: {'; '.join(errors)}"
-    fired = [j for j, w in zip(JOINTS, r.watchdog) if w < 0]
+    fired = [r.name(k) for k, w in enumerate(r.watchdog) if w < 0]
     if fired:
-        return f"bus watchdog error on {', '.join(fired)}"
-    low = float(np.min(r.voltage_v))
-    if low < config.min_voltage_v:
-        return f"low battery: {low:.1f} V < {config.min_voltage_v:.1f} V"
+        return f"bus watchdog error on {', '.join(fired)} (no instruction reached it in time)"
+    low = int(np.argmin(r.voltage_v))
+    if r.voltage_v[low] < config.min_voltage_v:
+        return f"low battery: {r.voltage_v[low]:.1f} V < {config.min_voltage_v:.1f} V (read by {r.name(low)})"
     hot = int(np.argmax(r.temperature_c))
     if r.temperature_c[hot] > config.max_temperature_c:
-        return f"over-temperature: {JOINTS[hot]} at {r.temperature_c[hot]:.0f} degC > {config.max_temperature_c:.0f}"
+        return f"over-temperature: {r.name(hot)} at {r.temperature_c[hot]:.0f} degC > {config.max_temperature_c:.0f}"
     if r.imu_status != 0:
-        return f"IMU board reports status {r.imu_status} (1 no IMU, 2 IMU error)"
+        return f"the IMU board reports status {r.imu_status} (1 no IMU, 2 IMU error)"
     return None
 
 
@@ -95,3 +111,8 @@ def soft_start_goal(start: np.ndarray, target: np.ndarray, elapsed_s: float, dur
     u = min(max(elapsed_s / duration_s, 0.0), 1.0)
     w = 0.5 - 0.5 * math.cos(math.pi * u)
     return (1.0 - w) * np.asarray(start, float) + w * np.asarray(target, float)
+
+
+def settle_goal(start: np.ndarray, standing: np.ndarray, elapsed_s: float, duration_s: float) -> np.ndarray:
+    """The settle stop's ramp from where the robot is to the standing pose (the soft start's cosine)."""
+    return soft_start_goal(start, standing, elapsed_s, duration_s)

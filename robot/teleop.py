@@ -1,8 +1,11 @@
 """Commands for a run: fixed, keyboard teleop in the terminal, or a gamepad through pygame when installed.
 
-A source's `poll()` returns (v_x, w_z, estop) and never blocks. Keyboard: w/s change v_x by 0.1 m/s,
-a/d change w_z by 0.1 rad/s, x zeroes both, space / q / Esc is the e-stop. A fixed command still
-watches the keyboard for the e-stop when the terminal is interactive.
+A source's `poll()` returns (v_x, w_z, estop) and never blocks; `settle_requested` turns True when
+the user asks for a settle stop (ramp to standing, then torque off). Keyboard: w/s change v_x by
+0.1 m/s, a/d change w_z by 0.1 rad/s, x zeroes both, Enter is the settle stop, space / q / Esc
+is the e-stop (torque off at once). Teleop commands stay within the range the policy was trained
+on (robot.command_limits); the loop clamps whatever comes, with a logged warning. A fixed
+command still watches the keyboard for both stops when the terminal is interactive.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import sys
 STEP_VX = 0.1
 STEP_WZ = 0.1
 ESTOP_KEYS = (" ", "q", "\x1b")
+SETTLE_KEYS = ("\r", "\n")
 
 
 class Keyboard:
@@ -54,10 +58,13 @@ class FixedCommand:
 
     def __init__(self, vx: float, wz: float, keyboard: Keyboard | None = None):
         self.vx, self.wz, self.keyboard = float(vx), float(wz), keyboard
+        self.settle_requested = False
 
     def poll(self) -> tuple[float, float, bool]:
-        estop = self.keyboard is not None and any(k in ESTOP_KEYS for k in self.keyboard.keys())
-        return self.vx, self.wz, estop
+        keys = self.keyboard.keys() if self.keyboard is not None else ""
+        if any(k in SETTLE_KEYS for k in keys):
+            self.settle_requested = True
+        return self.vx, self.wz, any(k in ESTOP_KEYS for k in keys)
 
     def close(self) -> None:
         if self.keyboard is not None:
@@ -67,14 +74,17 @@ class FixedCommand:
 class KeyboardTeleop:
     """w/s, a/d to change the command, x to zero it, space/q/Esc to stop; limits +-max."""
 
-    def __init__(self, keyboard: Keyboard, max_vx: float = 0.8, max_wz: float = 1.0):
+    def __init__(self, keyboard: Keyboard, max_vx: float = 0.6, max_wz: float = 0.4):
         self.keyboard, self.max_vx, self.max_wz = keyboard, max_vx, max_wz
         self.vx = self.wz = 0.0
+        self.settle_requested = False
 
     def poll(self) -> tuple[float, float, bool]:
         for k in self.keyboard.keys():
             if k in ESTOP_KEYS:
                 return self.vx, self.wz, True
+            if k in SETTLE_KEYS:
+                self.settle_requested = True
             if k == "w":
                 self.vx = min(self.vx + STEP_VX, self.max_vx)
             elif k == "s":
@@ -94,7 +104,9 @@ class KeyboardTeleop:
 class GamepadTeleop:
     """Left stick up/down -> v_x, right stick left/right -> w_z; button 0 or 1 -> e-stop (pygame)."""
 
-    def __init__(self, max_vx: float = 0.8, max_wz: float = 1.0):
+    settle_requested = False
+
+    def __init__(self, max_vx: float = 0.6, max_wz: float = 0.4):
         import pygame
 
         os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
@@ -117,13 +129,15 @@ class GamepadTeleop:
         self.pygame.quit()
 
 
-def teleop_source():
-    """A gamepad when pygame and one are there, else the keyboard (needs a terminal)."""
+def teleop_source(limits=None):
+    """A gamepad when pygame and one are there, else the keyboard (needs a terminal); full stick or
+    key presses reach the trained range of `limits` (robot.command_limits.CommandLimits) at most."""
+    kw = {} if limits is None else {"max_vx": limits.max_vx_mps, "max_wz": limits.max_wz_radps}
     try:
-        return GamepadTeleop(), "gamepad"
+        return GamepadTeleop(**kw), "gamepad"
     except Exception:  # pygame missing, or no gamepad plugged in
         pass
     if not interactive():
         from laminate.errors import InputError
         raise InputError("--teleop: needs a terminal for the keyboard (or a gamepad with pygame installed)")
-    return KeyboardTeleop(Keyboard()), "keyboard (w/s v_x, a/d w_z, x zero, space/q stop)"
+    return KeyboardTeleop(Keyboard(), **kw), "keyboard (w/s v_x, a/d w_z, x zero, Enter settle stop, space/q e-stop)"

@@ -1,6 +1,7 @@
 """`legs robot trials` and `legs robot analyse` (thin: the work is in robot.trials, robot.mocap, robot.analyse).
 
-robot.commands' register calls `register_analysis` with the `legs robot` subparsers.
+robot.commands' register calls `register_analysis` with the `legs robot` subparsers; the options both
+share are robot.cli_options' (this module does not import robot.commands).
 """
 
 from __future__ import annotations
@@ -12,23 +13,26 @@ import sys
 import time
 from pathlib import Path
 
+from .cli_options import (check_calibration, design_values, flag_error, open_bus, port_arguments, run_config,
+                          safety_arguments)
+
 
 def register_analysis(rs) -> None:
     """Add `trials` and `analyse` to the `legs robot` group."""
     from laminate.resolve import add_leg_arguments
 
-    from .commands import _port_args, safety_arguments
-
     p = rs.add_parser("trials", help="the paper's trial protocol: a grid of commands, 2 s trials from standing, "
                                      "one log each")
-    _port_args(p)
+    port_arguments(p)
     p.add_argument("--policy", required=True, metavar="POLICY", help="exported policy folder or 'shipped'")
     add_leg_arguments(p)
     p.add_argument("--out", required=True, metavar="DIR", help="folder for trials.json and one log per trial "
                                                                 "(run again to continue)")
-    p.add_argument("--vx", default="-0.8:0.8:0.2", metavar="SPEC", help="v_x commands: A:B:STEP or a,b,c "
-                                                                         "(default -0.8:0.8:0.2 m/s)")
-    p.add_argument("--wz", default="-0.4:0.4:0.2", metavar="SPEC", help="w_z commands (default -0.4:0.4:0.2 rad/s)")
+    p.add_argument("--vx", default=None, metavar="SPEC", help="v_x commands: A:B:STEP or a,b,c (default: the paper's "
+                                                               "-0.8:0.8:0.2 m/s within the range the policy was "
+                                                               "trained on; commands outside it are refused)")
+    p.add_argument("--wz", default=None, metavar="SPEC", help="w_z commands (default: the paper's -0.4:0.4:0.2 rad/s "
+                                                               "within the trained range)")
     p.add_argument("--repeats", type=int, default=3, help="trials per command (default 3)")
     p.add_argument("--duration", type=float, default=2.0, metavar="S", help="seconds of policy per trial (default 2)")
     p.add_argument("--pause", type=float, default=None, metavar="S",
@@ -71,48 +75,59 @@ def _say(msg: str) -> None:
 def cmd_trials(args) -> int:
     from laminate.errors import InputError
 
-    from .bus import BusError, ServoSetup
-    from .commands import _design, _open_bus, run_config
+    from .bus import ServoSetup
+    from .command_limits import command_limits
+    from .commands import run_header
     from .log import TickLog
     from .loop import OnnxPolicy, load_contract, policy_folder, run
     from .teleop import FixedCommand, Keyboard, interactive
     from .trials import TrialPlan, frange, open_session, prompt_pause, run_session, timed_pause
 
-    design = _design(args)
-    plan = TrialPlan(vx_mps=frange(args.vx, "--vx"), wz_radps=frange(args.wz, "--wz"), repeats=args.repeats,
-                     duration_s=args.duration)
-    if args.mass_kg is not None and not (math.isfinite(args.mass_kg) and args.mass_kg > 0):
-        raise InputError(f"--mass-kg: must be > 0, got {args.mass_kg}")
-    pause = timed_pause(args.pause, say=_say) if args.pause is not None else prompt_pause()
+    design = design_values(args)
     folder = policy_folder(args.policy)
     contract = load_contract(folder)
+    limits = command_limits(contract)
+
+    def grid(spec, default, field_name, lim):
+        if spec is not None:
+            return frange(spec, field_name)
+        values = frange(default, field_name)
+        return tuple(v for v in values if lim is None or abs(v) <= lim + 1e-9)
+
+    plan = TrialPlan(vx_mps=grid(args.vx, "-0.8:0.8:0.2", "--vx", limits and limits.max_vx_mps),
+                     wz_radps=grid(args.wz, "-0.4:0.4:0.2", "--wz", limits and limits.max_wz_radps),
+                     repeats=args.repeats, duration_s=args.duration)
+    if limits is not None:
+        for vx in plan.vx_mps:
+            for wz in plan.wz_radps:
+                try:
+                    limits.check(vx, wz)
+                except InputError as e:
+                    raise flag_error(e) from None
+    if args.mass_kg is not None and not (math.isfinite(args.mass_kg) and args.mass_kg > 0):
+        raise InputError(f"--mass-kg: must be > 0, got {args.mass_kg}")
+    check_calibration(args, _say)
+    pause = timed_pause(args.pause, say=_say) if args.pause is not None else prompt_pause()
     config = run_config(args, contract, plan.duration_s)
-    delay = config.sensor_delay_s
     setup = ServoSetup(knee_range_rad=design[2], watchdog_s=args.watchdog)
     manifest = open_session(args.out, design, str(folder), plan, args.mass_kg, args.label)
     policy = OnnxPolicy(folder, contract)
-    bus = _open_bus(args)
-    labels = [lab for t in contract["observation"]["terms"] for lab in t["labels"]]
+    bus = open_bus(args)
 
     def run_one(command, log_path: Path) -> dict:
-        try:
-            bus.require_all()
-            bus.configure(setup)
-        except BusError as e:
-            return {"reason": f"bus: {e}", "kind": "fault"}
         source = FixedCommand(command[0], command[1], Keyboard() if interactive() else None)
-        header = {"port": args.port, "policy": str(folder), "design": design,
-                  "command_mode": f"trial: fixed v_x {command[0]:g} m/s, w_z {command[1]:g} rad/s",
-                  "rate_hz": contract["control_rate_hz"], "calibration": bus.cal.to_dict(),
-                  "safety": config.safety.__dict__, "watchdog_s": args.watchdog, "sensor_delay_s": delay,
-                  "duration_s": plan.duration_s, "soft_start_s": args.soft_start, "observation_labels": labels,
+        mode = f"trial: fixed v_x {command[0]:g} m/s, w_z {command[1]:g} rad/s"
+        header = {**run_header(args, folder, contract, design, mode, bus, config, limits),
                   "start_wall_s": time.time()}
         stop_flag: list = []
         handlers = {s: signal.signal(s, lambda n, _f: stop_flag.append(signal.Signals(n).name))
                     for s in (signal.SIGINT, signal.SIGTERM)}
         try:
-            return run(bus, policy, contract, design, source, TickLog(log_path, header), config, stop_flag, setup,
-                       say=_say)
+            result = run(bus, policy, contract, design, source, TickLog(log_path, header), config, stop_flag, setup,
+                         say=_say, limits=limits)
+            if result["kind"] == "setup":
+                result = {**result, "reason": f"bus: {result['reason']}", "kind": "fault"}
+            return result
         finally:
             source.close()
             for s, h in handlers.items():

@@ -1,49 +1,46 @@
-"""The virtual robot: eight XC330 servos and the IMU board on a pseudo-terminal, over MuJoCo in real time.
+"""The virtual robot's device model: eight XC330 servos and the IMU board over the MuJoCo model of a design.
 
-`serve()` opens a pseudo-terminal (the slave end linked at a path), parses Protocol 2.0 instruction
-packets arriving on it (robot.protocol) and answers with status packets as the real bus would:
-ping, read, write, sync read, fast sync read, sync write, bulk read, bulk write, reboot, broadcast
-ping. Behind the devices (robot.devices) is the MuJoCo model of the chosen design, stepped at its
-2 ms physics step against the wall clock. Each servo is the simulation's position actuator:
-torque on, it pulls toward its goal position with the spring constant scaled by its Position P
-Gain (900 = the identified servo); torque off, the actuator is slack and only the gearbox's
-back-drive friction holds the joint (TORQUE_OFF_FRICTION_NM, our estimate for a 181:1 gearbox).
-Present position, velocity, current, voltage and temperature come from the simulation; the board's
-gravity vector and gyro are sampled at 100 Hz; the board's ground-truth block holds the body pose
-and velocity of every physics step. Bus watchdog, torque enable, EEPROM locking and hardware error
-bits behave as robot.devices describes; a sustained stall at the torque limit (OVERLOAD_S) sets
-the overload bit and turns torque off, as the servo's Shutdown setting does.
+`VirtualRobot` holds the devices (robot.devices) over one MuJoCo model and answers decoded
+Protocol 2.0 packets (`feed()`, `handle()`); robot.virtual_server puts it on a pseudo-terminal with
+the bus's byte timing, robot.virtual_process runs that in a child process. Each servo is the
+simulation's position actuator: torque on, it pulls toward its goal position with the spring
+constant scaled by its Position P Gain (900 = the identified servo); torque off, the actuator is
+slack and only the gearbox's back-drive friction holds the joint (TORQUE_OFF_FRICTION_NM, our
+estimate for a 181:1 gearbox). Present position, velocity, current, voltage and temperature come
+from the simulation; the board's gravity vector and gyro are sampled at 100 Hz; the board's
+ground-truth block holds the body pose and velocity of every physics step. Bus watchdog, torque
+enable, EEPROM locking and hardware error bits behave as robot.devices describes; a sustained
+stall at the torque limit (OVERLOAD_S) sets the overload bit and turns torque off, as the servo's
+Shutdown setting does.
+
+Sensing latency (`VirtualOptions.sensor_latency_s`): what the servos and the IMU report is the
+state that long ago (the BNO055's fusion lag and the servos' filtering, which the policy was
+trained with: the contract's latency); the ground-truth block is not delayed. Faults
+(robot.faults) are applied at their time after torque first goes on.
 
 Mounting: servo ticks = 2048 + sign * angle / (2 pi / 4096) + offset, with the signs of
 DEFAULT_SIGNS (right-side servos mirrored) and the few-tick offsets of MOUNT_OFFSET_TICKS, so that
-`legs robot calibrate` has something real to find. Not simulated: the bus's byte time (answers
-leave at once, after the servo's Return Delay Time) and the BNO055's fusion lag.
+`legs robot calibrate` has something real to find.
 """
 
 from __future__ import annotations
 
+import collections
 import math
-import os
-import select
-import signal
 import struct
-import sys
-import threading
-import time
-import tty
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from laminate.errors import InputError
 
 from . import protocol as P
-from .control_table import (A_PER_CURRENT_UNIT, BOARD_ID, CENTRE_TICKS, GRAVITY_LSB_PER_MPS2, GROUND_TRUTH_ADDRESS,
+from .control_table import (A_PER_CURRENT_UNIT, BAUD_RATES, BOARD_ID, CENTRE_TICKS, GRAVITY_LSB_PER_MPS2, GROUND_TRUTH_ADDRESS,
                             GT_ANGULAR_RAD_S_PER_UNIT, GT_POSITION_M_PER_UNIT, GT_QUATERNION_PER_UNIT,
                             GT_VELOCITY_MPS_PER_UNIT, GYRO_LSB_PER_RAD_S, HW_INPUT_VOLTAGE, HW_OVERHEATING,
                             HW_OVERLOAD, RAD_PER_TICK, RAD_S_PER_VELOCITY_UNIT, SERVO_IDS, V_PER_VOLTAGE_UNIT)
 from .devices import BoardDevice, ServoDevice
+from .faults import JUNK_SHARE, Fault
 
 DEFAULT_SIGNS = (1, 1, -1, -1, 1, 1, -1, -1)  # right-side servos are mounted mirrored
 MOUNT_OFFSET_TICKS = (11, -23, 7, 16, -9, 20, -14, 5)
@@ -67,6 +64,10 @@ class VirtualOptions:
     imu_fault: str | None = None  # "zeros": the IMU reports all zeros (no fusion yet) with status OK
     board_id: int = BOARD_ID
     seed: int = 0
+    servo_baud: int = 1_000_000  # the servos' Baud Rate; new ones ship at 57600 (the board's bus runs at 1 Mbps)
+    sensor_latency_s: float = 0.0  # what the servos and the IMU report is the state this long ago
+    start_knee_offset_rad: float = 0.0  # knees start this far from standing (a robot not held standing)
+    faults: tuple[Fault, ...] = ()
 
     def __post_init__(self):
         if not (6.0 <= self.battery_v <= 14.0):
@@ -80,6 +81,17 @@ class VirtualOptions:
             raise InputError(f"--imu-fault: expected 'zeros', got {self.imu_fault!r}")
         if not math.isfinite(self.start_roll_rad) or abs(self.start_roll_rad) > math.pi:
             raise InputError(f"--start-roll-deg: must be within +-180, got {math.degrees(self.start_roll_rad)}")
+        if self.servo_baud not in BAUD_RATES.values():
+            raise InputError(f"--servo-baud: must be one of {', '.join(map(str, BAUD_RATES.values()))}, "
+                             f"got {self.servo_baud}")
+        if not (math.isfinite(self.sensor_latency_s) and 0.0 <= self.sensor_latency_s <= 0.2):
+            raise InputError(f"--sensor-latency: must be in [0, 0.2] s, got {self.sensor_latency_s}")
+        if not (math.isfinite(self.start_knee_offset_rad) and abs(self.start_knee_offset_rad) <= 1.5):
+            raise InputError(f"--start-knee-deg: must be within +-86, got {math.degrees(self.start_knee_offset_rad)}")
+        for f in self.faults:
+            if f.id is not None and f.id not in SERVO_IDS and not (f.kind == "drop" and f.id == self.board_id):
+                raise InputError(f"--fault {f}: id must be a servo id 1-8"
+                                 f"{f' or the board ({self.board_id})' if f.kind == 'drop' else ''}")
 
 
 @dataclass
@@ -92,6 +104,10 @@ class BusStats:
     physics_steps: int = 0
     skipped_steps: int = 0
     watchdog_stops: int = 0
+    corrupted_in: int = 0
+    corrupted_out: int = 0
+    faults: list = field(default_factory=list)  # [fault, seconds after torque on it was applied]
+    torque_off_after_fault_s: float | None = None  # from the first fault until no servo that hears the bus has torque
     by_instruction: dict = field(default_factory=dict)
 
 
@@ -120,8 +136,14 @@ class VirtualRobot:
             mujoco.mju_mulQuat(q, q, r)
             self.data.qpos[lay.root_qpos[3:7]] = q
             self.data.qpos[lay.root_qpos[2]] += 0.03
+        if options.start_knee_offset_rad:
+            knees = np.asarray(lay.joint_qpos)[1::2]
+            self.data.qpos[knees] += options.start_knee_offset_rad
         mujoco.mj_forward(model, self.data)
         self.servos = {i: ServoDevice(i) for i in SERVO_IDS if i not in options.missing_ids}
+        baud_code = next(k for k, v in BAUD_RATES.items() if v == options.servo_baud)
+        for s in self.servos.values():
+            s.set("Baud Rate", baud_code)
         self.board = BoardDevice(options.board_id) if options.board_id not in options.missing_ids else None
         self.devices = dict(self.servos)
         if self.board is not None:
@@ -136,6 +158,15 @@ class VirtualRobot:
         self._dirty = True
         self._stale = True
         self._torque_mask = np.zeros(8, dtype=bool)
+        self.rng = np.random.default_rng(options.seed)
+        self.pending_faults = sorted(options.faults, key=lambda f: f.at_s)
+        self.torque_on_at_s: float | None = None  # wall time the host first turned a servo's torque on
+        self.fault_at_s: float | None = None  # wall time of the first fault applied
+        self.imu_frozen = False
+        self.junk_in = self.junk_out = False
+        n_hist = int(math.ceil(options.sensor_latency_s / float(model.opt.timestep))) + 2
+        self._history = collections.deque(maxlen=n_hist)  # (time, q, qd, tau, body quat, gyro) per step
+        self._record()
         for s in self.servos.values():
             s.set("Present Input Voltage", round(options.battery_v / V_PER_VOLTAGE_UNIT))
             s.set("Present Temperature", round(options.temperature_c))
@@ -145,6 +176,77 @@ class VirtualRobot:
         self.sample_imu()
 
     # -- physics -----------------------------------------------------------------------------------
+    def bus_baud(self) -> int:
+        """The servo bus's baud rate: the board's Baud Rate item (the board drives the TTL bus)."""
+        code = self.board.get("Baud Rate") if self.board is not None else 3
+        return BAUD_RATES.get(code, 1_000_000)
+
+    def answers(self, dev) -> bool:
+        """A servo at another baud rate than the bus's hears only noise (and says nothing)."""
+        return not isinstance(dev, ServoDevice) or BAUD_RATES.get(dev.get("Baud Rate")) == self.bus_baud()
+
+    def _now(self) -> tuple:
+        d, lay, s = self.data, self.layout, self.data.sensordata
+        return (float(d.time), d.qpos[lay.joint_qpos].copy(), d.qvel[lay.joint_qvel].copy(),
+                d.actuator_force[self.act].copy(), s[self._sensor["body_quat"]].copy(),
+                s[self._sensor["body_gyro"]].copy())
+
+    def _record(self) -> None:
+        if self.options.sensor_latency_s > 0:
+            self._history.append(self._now())
+
+    def sensed(self):
+        """(q, qd, tau, body quat, gyro) as the sensors report them: the state sensor_latency_s ago."""
+        if self.options.sensor_latency_s <= 0 or not self._history:
+            return self._now()[1:]
+        target = self.data.time - self.options.sensor_latency_s
+        for entry in reversed(self._history):
+            if entry[0] <= target + 1e-9:
+                return entry[1:]
+        return self._history[0][1:]
+
+    def apply_faults(self, now_s: float) -> None:
+        """Faults whose time (after torque first went on) has come."""
+        if self.torque_on_at_s is None:
+            if not self._torque_mask.any():
+                return
+            self.torque_on_at_s = now_s
+        while self.pending_faults and now_s - self.torque_on_at_s >= self.pending_faults[0].at_s:
+            f = self.pending_faults.pop(0)
+            self.stats.faults.append([str(f), round(now_s - self.torque_on_at_s, 4)])
+            if self.fault_at_s is None:
+                self.fault_at_s = now_s
+            if f.kind == "torque-off" and f.id in self.servos:
+                self.servos[f.id].set("Torque Enable", 0)
+            elif f.kind == "reboot" and f.id in self.servos:
+                self.servos[f.id].reboot()
+            elif f.kind == "brownout":
+                for s in self.servos.values():
+                    s.reboot()
+            elif f.kind == "drop":
+                self.devices.pop(f.id, None)
+            elif f.kind == "imu-freeze":
+                self.imu_frozen = True
+            elif f.kind == "junk-in":
+                self.junk_in = True
+            elif f.kind == "junk-out":
+                self.junk_out = True
+            self._dirty = True
+            self._stale = True
+
+    def corrupt(self, data: bytes, direction: str) -> bytes:
+        """One byte of JUNK_SHARE of the packets flipped (junk-in: the host's, junk-out: the answers)."""
+        if not (self.junk_in if direction == "in" else self.junk_out) or not data or self.rng.random() >= JUNK_SHARE:
+            return data
+        b = bytearray(data)
+        k = int(self.rng.integers(len(b)))
+        b[k] ^= 1 << int(self.rng.integers(8))
+        if direction == "in":
+            self.stats.corrupted_in += 1
+        else:
+            self.stats.corrupted_out += 1
+        return bytes(b)
+
     def joint_index(self, dxl_id: int) -> int:
         return dxl_id - 1
 
@@ -184,7 +286,15 @@ class VirtualRobot:
         if self._dirty:
             self.apply_servos()
             self._dirty = False
+        self.apply_faults(now_s)
+        if self._dirty:
+            self.apply_servos()
+            self._dirty = False
+        if self.fault_at_s is not None and self.stats.torque_off_after_fault_s is None:
+            if not any(s.torque_on for i, s in self.servos.items() if i in self.devices):
+                self.stats.torque_off_after_fault_s = round(now_s - self.fault_at_s, 4)
         self.mujoco.mj_step(self.model, self.data)
+        self._record()
         self.stats.physics_steps += 1
         self._stale = True
         dt = self.model.opt.timestep
@@ -206,10 +316,8 @@ class VirtualRobot:
         if not self._stale:
             return
         self._stale = False
-        d, lay = self.data, self.layout
-        q = d.qpos[lay.joint_qpos]
-        qd = d.qvel[lay.joint_qvel]
-        tau = d.actuator_force[self.act]
+        d = self.data
+        q, qd, tau, _, _ = self.sensed()
         ticks = np.rint(CENTRE_TICKS + self.offsets + self.signs * q / RAD_PER_TICK).astype(int)
         vel = np.rint(self.signs * qd / RAD_S_PER_VELOCITY_UNIT).astype(int)
         amps = (np.abs(tau) / KT_NM_PER_A + IDLE_CURRENT_A) * np.where(tau * self.signs >= 0, 1.0, -1.0)
@@ -251,15 +359,14 @@ class VirtualRobot:
 
     def sample_imu(self) -> None:
         """A BNO055 sample: gravity output (+9.81 along body-up when level) and gyro, in body axes."""
-        if self.board is None:
+        if self.board is None or self.imu_frozen:
             return
         from simulate.observation import rotate_into_body
 
-        s = self.data.sensordata
+        _, _, _, quat, gyro = self.sensed()
         g = np.asarray(self.model.opt.gravity, float)
-        up_body = -rotate_into_body(s[self._sensor["body_quat"]], g / np.linalg.norm(g))
+        up_body = -rotate_into_body(quat, g / np.linalg.norm(g))
         gravity = up_body * STANDARD_GRAVITY
-        gyro = s[self._sensor["body_gyro"]]
         if self.options.imu_fault == "zeros":
             gravity, gyro = np.zeros(3), np.zeros(3)
         b = self.board
@@ -277,6 +384,7 @@ class VirtualRobot:
         out = []
         before = self.parser.crc_errors
         self.refresh()
+        data = self.corrupt(data, "in")
         for pkt in self.parser.feed(data):
             self._dirty = True
             self.stats.packets += 1
@@ -290,7 +398,7 @@ class VirtualRobot:
                 self.board.set("Packet Error Count", min(self.stats.crc_errors, 0xFFFF))
             for dxl_id in self.parser.corrupt_ids[-new_errors:]:
                 dev = self.devices.get(dxl_id)
-                if dev is not None and dev.status_return_level() >= 2:  # only a unicast packet gets an answer
+                if dev is not None and self.answers(dev) and dev.status_return_level() >= 2:  # only a unicast packet gets an answer
                     out.append((self._delay(dev), P.status(dxl_id, P.ERR_CRC | dev.alert())))
         del self.parser.corrupt_ids[:]
         self.stats.answered += len(out)
@@ -310,7 +418,7 @@ class VirtualRobot:
         if pkt.id == P.BROADCAST_ID:
             return self._broadcast(inst, prm, now_s)
         dev = self.devices.get(pkt.id)
-        if dev is None:
+        if dev is None or not self.answers(dev):
             return []
         dev.last_instruction_s = now_s
         if inst == P.PING:
@@ -335,7 +443,7 @@ class VirtualRobot:
     def _broadcast(self, inst: int, prm: bytes, now_s: float) -> list[tuple[float, bytes]]:
         out = []
         if inst == P.PING:
-            for dev in sorted(self.devices.values(), key=lambda d: d.id):
+            for dev in sorted((d for d in self.devices.values() if self.answers(d)), key=lambda d: d.id):
                 dev.last_instruction_s = now_s
                 out.append((self._delay(dev), P.status(dev.id, dev.alert(), dev.table["Model Number"].encode(
                     dev.get("Model Number")) + bytes([dev.get("Firmware Version")]))))
@@ -345,6 +453,8 @@ class VirtualRobot:
             records = []
             for dxl_id in prm[4:]:
                 dev = self.devices.get(dxl_id)
+                if dev is not None and not self.answers(dev):
+                    dev = None
                 if dev is None:
                     if inst == P.FAST_SYNC_READ:
                         return []  # the chain of answers breaks at a missing device
@@ -364,14 +474,14 @@ class VirtualRobot:
             body = prm[4:]
             for k in range(0, len(body) - length, length + 1):
                 dev = self.devices.get(body[k])
-                if dev is not None:
+                if dev is not None and self.answers(dev):
                     dev.last_instruction_s = now_s
                     dev.write(address, body[k + 1:k + 1 + length])
             return []
         if inst == P.BULK_READ:
             for k in range(0, len(prm) - 4, 5):
                 dev = self.devices.get(prm[k])
-                if dev is None:
+                if dev is None or not self.answers(dev):
                     continue
                 dev.last_instruction_s = now_s
                 address, length = P.parse_address_length(prm[k + 1:k + 5])
@@ -383,15 +493,16 @@ class VirtualRobot:
             while k + 5 <= len(prm):
                 address, length = P.parse_address_length(prm[k + 1:k + 5])
                 dev = self.devices.get(prm[k])
-                if dev is not None:
+                if dev is not None and self.answers(dev):
                     dev.last_instruction_s = now_s
                     dev.write(address, prm[k + 5:k + 5 + length])
                 k += 5 + length
             return []
         if inst == P.WRITE and len(prm) >= 3:
             for dev in self.devices.values():
-                dev.last_instruction_s = now_s
-                dev.write(prm[0] | (prm[1] << 8), prm[2:])
+                if self.answers(dev):
+                    dev.last_instruction_s = now_s
+                    dev.write(prm[0] | (prm[1] << 8), prm[2:])
         return []
 
 
@@ -416,131 +527,3 @@ def virtual_model(leg):
     return compile_robot(leg, RobotConfig(terrain=TerrainConfig(kind="plane", roughness_m=0.0)))
 
 
-def open_pty(link: str | Path) -> tuple[int, int, str]:
-    """A raw pseudo-terminal pair; the slave's device path is symlinked (atomically) at `link`."""
-    link = Path(link)
-    if link.exists() and not link.is_symlink():
-        raise InputError(f"--link: {link} exists and is not a symlink; choose another path")
-    if not link.parent.is_dir():
-        raise InputError(f"--link: folder {link.parent} does not exist")
-    master, slave = os.openpty()
-    tty.setraw(slave)
-    os.set_blocking(master, False)
-    name = os.ttyname(slave)
-    tmp = link.with_name(f".{link.name}.{os.getpid()}.tmp")
-    if tmp.is_symlink():
-        tmp.unlink()
-    os.symlink(name, tmp)
-    os.replace(tmp, link)
-    return master, slave, name
-
-
-def serve(robot: VirtualRobot, link: str | Path, duration_s: float | None = None, log=None,
-          stop: list | None = None) -> BusStats:
-    """Run the virtual robot on a pseudo-terminal at `link` until SIGINT/SIGTERM or `duration_s`.
-
-    Physics follows the wall clock in 2 ms steps (at most MAX_CATCH_UP_S behind; beyond that the
-    lost time is skipped and counted); packets are answered between steps, as they arrive."""
-    master, slave, name = open_pty(link)
-    stop = [] if stop is None else stop  # append to it (another thread) to stop
-    main = threading.current_thread() is threading.main_thread()
-    old = {s: signal.signal(s, lambda *_: stop.append(1)) for s in (signal.SIGINT, signal.SIGTERM)} if main else {}
-    dt = float(robot.model.opt.timestep)
-    say = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
-    say(f"virtual robot: {len(robot.servos)} servos and {'the' if robot.board else 'no'} IMU board on {name}, "
-        f"linked at {link} (Ctrl-C stops)")
-    t0 = time.monotonic()
-    steps = 0
-    try:
-        while not stop:
-            now = time.monotonic()
-            if duration_s is not None and now - t0 >= duration_s:
-                break
-            due = int((now - t0) / dt) - steps
-            if robot.paused:  # frozen state (tests): answer packets, keep the clock
-                steps += max(due, 0)
-                due = 0
-            if due * dt > MAX_CATCH_UP_S:  # too far behind (machine busy): skip, do not burst
-                skip = due - 1
-                robot.stats.skipped_steps += skip
-                steps += skip
-                due = 1
-            if due > 0:  # one step, then look at the port again: answers never wait for a catch-up
-                robot.step(t0 + steps * dt)
-                steps += 1
-                wait = 0.0
-            else:
-                wait = max(t0 + (steps + 1) * dt - time.monotonic(), 0.0)
-            try:
-                ready, _, _ = select.select([master], [], [], wait)
-            except InterruptedError:
-                continue
-            if not ready:
-                continue
-            try:
-                chunk = os.read(master, 4096)
-            except (BlockingIOError, InterruptedError):
-                continue
-            if not chunk:
-                continue
-            for delay, answer in robot.feed(chunk, time.monotonic()):
-                if delay > 0:
-                    time.sleep(delay)
-                try:
-                    os.write(master, answer)
-                except BlockingIOError:
-                    pass  # nobody reads: the answer is lost, as on a bus
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-        try:
-            if Path(link).is_symlink() and os.readlink(link) == name:
-                Path(link).unlink()
-        except OSError:
-            pass
-        os.close(master)
-        os.close(slave)
-    return robot.stats
-
-
-class VirtualRobotProcess:
-    """`legs robot virtual` in a child process (examples, tests, benchmarks); a context manager.
-
-    `link` is its port once started; `stop()` sends SIGTERM and returns its bus counters (--stats)."""
-
-    def __init__(self, design, link: str | Path, *extra: str, stats: str | Path | None = None,
-                 timeout_s: float = 120.0):
-        import subprocess
-
-        self.link = Path(link)
-        self.stats = Path(stats) if stats is not None else self.link.with_name(self.link.name + "-stats.json")
-        args = [sys.executable, "-m", "laminate.cli", "robot", "virtual", *map(str, design), "--link",
-                str(self.link), "--stats", str(self.stats), *map(str, extra)]
-        self.proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        t = time.monotonic()
-        while not self.link.exists():
-            if self.proc.poll() is not None:
-                raise RuntimeError(f"the virtual robot exited: {self.proc.stderr.read().strip()}")
-            if time.monotonic() - t > timeout_s:
-                self.stop()
-                raise RuntimeError(f"the virtual robot did not link its port in {timeout_s:g} s")
-            time.sleep(0.05)
-
-    def stop(self) -> dict:
-        import json
-        import subprocess
-
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-            try:
-                self.proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        return json.loads(self.stats.read_text()) if self.stats.exists() else {}
-
-    def __enter__(self) -> "VirtualRobotProcess":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.stop()

@@ -19,14 +19,16 @@ def legs(*args, timeout=120, **kw):
 
 def VirtualRobotProcess(tmp_path: Path, *extra: str, name: str = "tty"):
     """The virtual robot of DESIGN on a pseudo-terminal at tmp_path/name (robot.virtual.VirtualRobotProcess)."""
-    from robot.virtual import VirtualRobotProcess as Process
+    from robot.virtual_process import VirtualRobotProcess as Process
     return Process(DESIGN, tmp_path / name, *extra)
 
 
 def run_args(port, log, *extra, duration="3", soft_start="1"):
-    """`legs robot run` arguments; a 1 s bus watchdog (this machine is shared: 0.1 s gaps happen)."""
+    """`legs robot run` arguments; a 1 s bus watchdog and room for skipped deadlines (this machine is shared:
+    0.1 s gaps happen; tests/test_robot_realtime.py is about those)."""
     return ["robot", "run", "--port", str(port), "--policy", "shipped", *DESIGN, "--log", str(log),
-            "--duration", duration, "--soft-start", soft_start, "--watchdog", "1.0", *extra]
+            "--duration", duration, "--soft-start", soft_start, "--watchdog", "1.0", "--max-skipped-share", "0.9",
+            *extra]
 
 
 def wait_for_ticks(log: Path, ticks: int, proc, timeout=120) -> None:

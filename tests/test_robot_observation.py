@@ -13,7 +13,8 @@ from learn.runner import ContractPolicyRunner
 from robot.bus import Bus, Calibration, ServoSetup
 from robot.control_table import CENTRE_TICKS
 from robot.loop import load_contract
-from robot.virtual import MOUNT_OFFSET_TICKS, VirtualRobot, serve, virtual_model
+from robot.virtual import MOUNT_OFFSET_TICKS, VirtualRobot, virtual_model
+from robot.virtual_server import serve
 from simulate.observation import ContractObservation, gravity_direction
 
 from robot_helpers import patient_sdk  # noqa: F401 (autouse fixture)

@@ -26,14 +26,18 @@ def test_walks_forward_at_0_2(tmp_path):
         for _ in range(2):  # (the soft start stands it up again from wherever it is)
             r = legs(*run_args(robot.link, log, "--vx", "0.2", "--calibration", str(cal), "--max-missed-reads",
                                "10", duration="4"))
-            if r.returncode == 0 or not ("missed read" in r.stderr or "watchdog" in r.stderr):
+            if r.returncode == 0 or not ("missed read" in r.stderr or "watchdog" in r.stderr
+                                         or "real time" in r.stderr):
                 break
         assert r.returncode == 0, r.stderr
     finally:
         stats = robot.stop()
     s = replay(log)
-    # 100 Hz on a deadline grid for 1 + 4 s: at most 500 ticks (fewer where a busy machine made it skip)
-    assert s["stop_kind"] == "done" and 100 <= s["policy_ticks"] <= 400 and s["ticks"] <= 500
+    # 100 Hz on a deadline grid for 1 + 4 s and the 0.5 s settle: at most 550 ticks (fewer where a busy
+    # machine made it skip; those are counted)
+    assert s["stop_kind"] == "done" and 100 <= s["policy_ticks"] <= 400 and s["ticks"] <= 550
+    assert s["ticks"] + s["skipped_ticks"] == 550 and s["settle_ticks"] + s["policy_ticks"] + 100 >= s["ticks"]
+    assert s["stop_reason"] == "done: 4 s of policy (settled to standing over 0.5 s)"
     assert s["period_error_p99_ms"] is not None
     # ground truth of the simulation (the board's block): forward, not sideways, not fallen
     dx, dy, _ = s["displacement_m"]
@@ -66,7 +70,7 @@ def _run_fault(tmp_path, virtual_args=(), run_extra=(), duration="3"):
 def test_tilt_beyond_the_limit_stops(tmp_path):
     r, log = _run_fault(tmp_path, ("--start-roll-deg", "80"))
     s = replay(log)
-    assert r.returncode == 1 and "tilt" in r.stderr, s
+    assert r.returncode == 1 and "tilt" in r.stderr, s  # found by the first tick (torque was on)
     assert s["stop_kind"] == "fault" and s["stop_reason"].startswith("tilt") and s["policy_ticks"] == 0
 
 
@@ -81,7 +85,9 @@ def test_missing_servo_stops_before_torque(tmp_path):
     r, log = _run_fault(tmp_path, ("--missing", "5"))
     assert r.returncode == 2 and r.stderr.strip().splitlines()[-1] == \
         "legs robot run: error: run: no answer from rl_hip (id 5)"
-    assert "Traceback" not in r.stderr and not log.exists()
+    assert "Traceback" not in r.stderr
+    lines = [json.loads(x) for x in log.read_text().splitlines()]  # header, the scheduling note and the stop
+    assert len(lines) == 3 and lines[-1]["stop"]["kind"] == "setup" and lines[-1]["stop"]["torque_was_on"] is False
 
 
 def test_closed_port_stops_with_the_reason(tmp_path):
@@ -99,7 +105,7 @@ def test_closed_port_stops_with_the_reason(tmp_path):
             proc.kill()
     assert proc.returncode == 1 and "Traceback" not in err
     s = replay(log)
-    assert s["stop_kind"] == "fault" and ("port" in s["stop_reason"] or "missed read" in s["stop_reason"]), s
+    assert s["stop_kind"] == "fault" and s["stop_reason"].startswith(f"the port {robot.link} went away"), s
     assert s["stop_reason"] in err
 
 
@@ -138,9 +144,10 @@ def test_bad_input_is_one_line(tmp_path):
 def test_low_battery_and_overheating_stop(tmp_path):
     r, log = _run_fault(tmp_path / "battery" if (tmp_path / "battery").mkdir() is None else tmp_path,
                         ("--battery-v", "9.5"))
-    assert r.returncode == 1 and replay(log)["stop_reason"] == "low battery: 9.5 V < 9.9 V"
+    # found before torque goes on: the run is refused (exit 2), the log says why
+    assert r.returncode == 2 and replay(log)["stop_reason"] == "low battery: 9.5 V < 9.9 V (read by fl_hip (id 1))"
     hot = tmp_path / "hot"
     hot.mkdir()
     r, log = _run_fault(hot, ("--temperature-c", "75"))
     # the servo's own limit (70 degC) sets its overheating bit and its Shutdown turns torque off
-    assert r.returncode == 1 and replay(log)["stop_reason"].startswith("hardware error status: fl_hip: overheating")
+    assert r.returncode == 2 and replay(log)["stop_reason"].startswith("hardware error status: fl_hip (id 1): overheating")

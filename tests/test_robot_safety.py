@@ -29,15 +29,81 @@ def test_each_reading_fault_has_its_reason():
     assert reading_fault(readings(), cfg) is None
     hw = np.zeros(8, int)
     hw[3] = HW_OVERLOAD | HW_OVERHEATING
-    assert reading_fault(readings(hardware_error=hw), cfg) == "hardware error status: fr_knee: overheating, overload"
-    assert reading_fault(readings(voltage_v=np.full(8, 9.5)), cfg) == "low battery: 9.5 V < 9.9 V"
+    assert reading_fault(readings(hardware_error=hw), cfg) == \
+        "hardware error status: fr_knee (id 4): overheating, overload"
+    assert reading_fault(readings(voltage_v=np.full(8, 9.5)), cfg) == "low battery: 9.5 V < 9.9 V (read by fl_hip (id 1))"
     hot = np.full(8, 35.0)
     hot[6] = 75
-    assert reading_fault(readings(temperature_c=hot), cfg) == "over-temperature: rr_hip at 75 degC > 70"
+    assert reading_fault(readings(temperature_c=hot), cfg) == "over-temperature: rr_hip (id 7) at 75 degC > 70"
     wd = np.full(8, 5)
     wd[0] = -1
-    assert reading_fault(readings(watchdog=wd), cfg) == "bus watchdog error on fl_hip"
+    assert reading_fault(readings(watchdog=wd), cfg).startswith("bus watchdog error on fl_hip (id 1)")
     assert "IMU board" in reading_fault(readings(imu_status=2), cfg)
+
+
+def test_health_checks_need_history_and_name_the_device():
+    from robot.health import DeadlineMonitor, HealthMonitor
+
+    cfg = SafetyConfig(imu_stale_ticks=3, max_packet_errors_per_s=4)
+    h = HealthMonitor(cfg, 100.0, torque_expected=True, watchdog_units=5)
+    assert h.check(readings(imu_samples=1)) is None
+    off = np.ones(8, int)
+    off[5] = 0
+    assert h.check(readings(torque_on=off, imu_samples=2)).startswith("torque off: rl_knee (id 6) reads Torque Enable 0")
+    wd = np.full(8, 5)
+    wd[2] = 0  # a reboot resets the Bus Watchdog (RAM) to 0; the whole block reads zeros (0 V)
+    assert h.check(readings(watchdog=wd, voltage_v=np.where(wd == 0, 0.0, 11.1), imu_samples=3)).startswith(
+        "servo reboot: fr_hip (id 3) rebooted")
+    assert h.check(readings(watchdog=np.zeros(8, int), voltage_v=np.zeros(8), imu_samples=4)).startswith(
+        "brownout: all 8 servos rebooted at once")
+    # frozen IMU: the counter stuck for imu_stale_ticks ticks
+    h = HealthMonitor(cfg, 100.0)
+    assert [h.check(readings(imu_samples=7)) for _ in range(3)] == [None, None, None]
+    assert h.check(readings(imu_samples=7)).startswith("IMU frozen: the IMU board (id 200)'s sample counter stuck at 7")
+    # packet errors: board and host counts together over the last second; the board's counter wraps
+    h = HealthMonitor(cfg, 100.0)
+    assert h.check(readings(packet_errors=65534, rx_errors=0, imu_samples=1)) is None
+    assert h.check(readings(packet_errors=0, rx_errors=2, imu_samples=2)) is None  # 2 + 2
+    assert "5 bad packets" in h.check(readings(packet_errors=1, rx_errors=2, imu_samples=3))
+    # skipped deadlines: more than 20 % of a 10-deadline window
+    d = DeadlineMonitor(10, 0.2, 0.01)
+    assert d.record(0) is None and d.record(2) is None
+    assert d.record(1).startswith("real time: 3 of the last 10 deadlines (10 ms each) skipped")
+    assert d.skipped_total == 3
+
+
+def test_command_limits_refuse_and_clamp():
+    from robot.command_limits import command_limits
+    from robot.loop import load_contract, policy_folder
+
+    lim = command_limits(load_contract(policy_folder("shipped")))
+    assert (lim.max_vx_mps, lim.max_wz_radps) == (0.6, 0.4)  # the shipped curriculum's reach, every delegate
+    lim.check(0.6, -0.4)
+    with pytest.raises(InputError, match=r"^command v_x: 5 m/s is outside the range the policy was trained on"):
+        lim.check(5.0, 0.0)
+    with pytest.raises(InputError, match=r"^command w_z"):
+        lim.check(0.0, 10.0)
+    assert lim.clamp(0.2, 0.1) == (0.2, 0.1, None)
+    vx, wz, warning = lim.clamp(0.8, -1.0)
+    assert (vx, wz) == (0.6, -0.4) and "clamped to (0.6, -0.4)" in warning
+    assert command_limits({"training": {}}) is None
+
+
+def test_calibration_pose_check_names_joint_and_amount():
+    from robot.bringup import check_standing_pose
+    from robot.control_table import RAD_PER_TICK
+
+    lo, hi = ServoSetup(knee_range_rad=1.2).joint_limits_rad()
+    standing = np.array([0, 0.6] * 4)
+    signs = np.array([1, 1, -1, -1, 1, 1, -1, -1])
+    ticks = 2048 + signs * standing / RAD_PER_TICK + np.array([11, -23, 7, 16, -9, 20, -14, 5])
+    assert check_standing_pose(ticks, standing, lo, hi, signs, range(1, 9)) == []
+    bad = ticks.copy()
+    bad[1] = 2048 + 1.19 / RAD_PER_TICK  # fl_knee folded to its stop
+    bad[4] = 2048 + 0.3 / RAD_PER_TICK  # rl_hip 17 degrees off
+    problems = check_standing_pose(bad, standing, lo, hi, signs, range(1, 9))
+    assert problems[0].startswith("fl_knee (id 2) reads 1.19 rad, at its joint limit (1.20 rad)")
+    assert problems[1].startswith("rl_hip (id 5) reads 0.30 rad, +0.30 rad (+17 deg) from standing")
 
 
 def test_observation_and_action_faults():

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from robot.virtual import VirtualRobotProcess
+from robot.virtual_process import VirtualRobotProcess
 
 DESIGN = ["0.08", "0.06", "1.2", "0.0", "1.2"]
 
