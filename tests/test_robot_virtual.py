@@ -108,6 +108,11 @@ def test_host_killed_leaves_servos_in_watchdog_error(tmp_path):
         wait_for_ticks(log, 120, proc)
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
+        assert proc.returncode == -signal.SIGKILL
+        # the host had no chance to write a stop line: every tick before the kill is there, and replay says so
+        from robot.log import read_log
+        _, ticks, stop = read_log(log)
+        assert len(ticks) >= 120 and stop["kind"] == "cut" and stop["reason"].startswith("log ends without a stop")
         # every instruction packet to a servo restarts its watchdog: stay quiet for the watchdog time
         # (0.3 s) plus generous slack for a busy machine, then look
         time.sleep(1.0)
