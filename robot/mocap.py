@@ -27,6 +27,8 @@ from datetime import datetime, timedelta, timezone
 from pathlib import Path
 
 import numpy as np
+from scipy.signal import savgol_coeffs, savgol_filter
+from scipy.spatial.transform import Rotation
 
 from laminate.errors import InputError
 
@@ -115,66 +117,82 @@ class BodyVelocity:
         return self.angular_radps[:, 2]
 
 
+SMOOTHING_WINDOW_S = 0.1  # the differentiator's window: 13 frames at 120 Hz (a 2nd-order Savitzky-Golay fit)
+SMOOTHING_POLYORDER = 2
+
+
+def rotations(quat_xyzw: np.ndarray) -> Rotation:
+    """scipy Rotations of quaternions in Motive's order x, y, z, w (normalised by scipy)."""
+    return Rotation.from_quat(np.asarray(quat_xyzw, dtype=float))
+
+
 def quat_to_matrix(quat_xyzw: np.ndarray) -> np.ndarray:
-    """Rotation matrices (N, 3, 3) from quaternions (N, 4) in Motive's order x, y, z, w (normalised here)."""
-    q = np.asarray(quat_xyzw, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
-    ], axis=-2)
+    """Rotation matrices (N, 3, 3) from quaternions (N, 4) in Motive's order x, y, z, w."""
+    return rotations(quat_xyzw).as_matrix()
 
 
-def _log_so3(r: np.ndarray) -> np.ndarray:
-    """Rotation vectors (N, 3) of rotation matrices (N, 3, 3) (angles below π)."""
-    cos = np.clip((np.trace(r, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
-    angle = np.arccos(cos)
-    vee = np.stack([r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]], axis=-1)
-    s = np.sin(angle)
-    scale = np.where(s > 1e-9, angle / np.where(s > 1e-9, 2.0 * s, 1.0), 0.5)
-    return vee * scale[..., None]
+def _window_frames(window_s: float, rate_hz: float, available: int) -> int:
+    """An odd number of frames close to window_s at rate_hz, above the polynomial order, within `available`."""
+    w = max(int(round(window_s * rate_hz)) | 1, (SMOOTHING_POLYORDER + 1) | 1)
+    return min(w, available if available % 2 else available - 1)
 
 
-def body_velocity(track: MocapTrack, axes: RigidBodyAxes = RigidBodyAxes()) -> BodyVelocity:
-    """Body-frame velocities of the robot at each frame, by central differences over the frame's neighbours.
+def _segment_velocity(t: np.ndarray, pos: np.ndarray, rot: Rotation, window_s: float):
+    """World velocity of the pivot (m, 3) and body-frame angular velocity (m, 3) of one gap-free run of frames."""
+    m = t.size
+    dt = float(np.median(np.diff(t)))
+    w = _window_frames(window_s, 1.0 / dt, m)
+    if w <= SMOOTHING_POLYORDER:  # too short to fit: the plain difference of its (two) frames
+        v = np.repeat((pos[-1:] - pos[:1]) / (t[-1] - t[0]), m, axis=0)
+        omega = np.repeat((rot[:1].inv() * rot[-1:]).as_rotvec() / (t[-1] - t[0]), m, axis=0)
+        return v, omega
+    v = savgol_filter(pos, w, SMOOTHING_POLYORDER, deriv=1, delta=dt, axis=0, mode="interp")
+    # angular: the same fit applied to the rotation vectors of R_k^T R_j over frame k's window, so the
+    # derivative at k is taken in the body frame of frame k (no wrap-around, no world-axis coupling)
+    half = w // 2
+    omega = np.zeros((m, 3))
+    centre = savgol_coeffs(w, SMOOTHING_POLYORDER, deriv=1, delta=dt, use="dot")
+    inner = np.arange(half, m - half)
+    for i, c in enumerate(centre):
+        omega[inner] += c * (rot[inner].inv() * rot[inner - half + i]).as_rotvec()
+    for k in list(range(half)) + list(range(m - half, m)):  # the ends: the window kept inside the run
+        start = min(max(k - half, 0), m - w)
+        c = savgol_coeffs(w, SMOOTHING_POLYORDER, deriv=1, delta=dt, pos=k - start, use="dot")
+        omega[k] = c @ (rot[k].inv() * rot[start:start + w]).as_rotvec()
+    return v, omega
 
-    Linear: R_bodyᵀ·(p[k+1] − p[k−1])/(t[k+1] − t[k−1]), moved from the pivot to the body origin
-    (+ ω × offset). Angular: log(R[k−1]ᵀ R[k+1])/(t[k+1] − t[k−1]), in the body frame (as MuJoCo's
-    free-joint angular velocity, the simulator's w_z). At a gap or the take's ends the one-sided
-    difference is used where the neighbour on that side is there; otherwise NaN.
+
+def body_velocity(track: MocapTrack, axes: RigidBodyAxes = RigidBodyAxes(),
+                  window_s: float = SMOOTHING_WINDOW_S) -> BodyVelocity:
+    """Body-frame velocities of the robot at each frame, by a smoothing differentiator.
+
+    Within each run of visible frames: a Savitzky-Golay fit (order 2, `window_s` wide: 13 frames at
+    120 Hz; scipy.signal.savgol_filter) differentiates the position, v = R_bodyᵀ·ṗ, moved from the
+    pivot to the body origin (+ ω × offset); the angular velocity is the same fit's derivative of
+    log(R_kᵀ R_j) over frame k's window, in the body frame (as MuJoCo's free-joint angular velocity,
+    the simulator's w_z). Frame-to-frame differences of a take with 2 mrad of orientation noise give
+    yaw rates off by ~0.2 rad/s; this window brings that to ~0.02. At a run's ends the window stays
+    inside the run; a run of two frames gets their difference; a lone visible frame gets NaN.
     """
     n = track.time_s.size
     lin = np.full((n, 3), np.nan)
     ang = np.full((n, 3), np.nan)
     if n < 2:
         return BodyVelocity(track.time_s, lin, ang)
-    c = axes.body_to_rigid()
     valid = track.valid
     q = np.where(valid[:, None], track.quat_xyzw, np.array([0.0, 0.0, 0.0, 1.0]))
-    r_body = quat_to_matrix(q) @ c  # robot body frame -> Motive world
-    pos = track.position_m
-    t = track.time_s
-    idx = np.arange(n)
-    prev = np.clip(idx - 1, 0, n - 1)
-    nxt = np.clip(idx + 1, 0, n - 1)
-    prev_ok = (idx > 0) & valid[prev]
-    next_ok = (idx < n - 1) & valid[nxt]
-    lo = np.where(prev_ok, prev, idx)
-    hi = np.where(next_ok, nxt, idx)
-    ok = valid & (lo != hi)
-    lo, hi = lo[ok], hi[ok]
-    dt = (t[hi] - t[lo])[:, None]
-    v_world = (pos[hi] - pos[lo]) / dt
-    r_k = r_body[ok]
-    v_pivot = np.einsum("nji,nj->ni", r_k, v_world)  # R^T v
-    rel = np.einsum("nji,njk->nik", r_body[lo], r_body[hi])  # R_lo^T R_hi
-    w_body = _log_so3(rel) / dt
+    r_body = rotations(q) * Rotation.from_matrix(axes.body_to_rigid())  # robot body frame -> Motive world
     offset = np.asarray(axes.pivot_to_origin_m)
-    lin[ok] = v_pivot + np.cross(w_body, offset)
-    ang[ok] = w_body
-    return BodyVelocity(t, lin, ang)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(int), [0]])))
+    for start, stop in zip(edges[0::2], edges[1::2]):  # runs of visible frames [start, stop)
+        if stop - start < 2:
+            continue
+        seg = slice(start, stop)
+        v_world, w_body = _segment_velocity(track.time_s[seg], track.position_m[seg], r_body[start:stop], window_s)
+        v_pivot = r_body[start:stop].inv().apply(v_world)
+        lin[seg] = v_pivot + np.cross(w_body, offset)
+        ang[seg] = w_body
+    return BodyVelocity(track.time_s, lin, ang)
 
 
 def _split_pairs(row: list[str]) -> dict:

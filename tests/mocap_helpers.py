@@ -12,40 +12,31 @@ from datetime import datetime
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 # world (z-up) coordinates -> Motive (Y-up) coordinates: x -> X, y -> -Z, z -> Y
 WORLD_TO_MOTIVE = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 
 
 def _matrix_from_wxyz(q: np.ndarray) -> np.ndarray:
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    w, x, y, z = q.T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
-    ], axis=-2)
+    return Rotation.from_quat(np.asarray(q, dtype=float)[:, [1, 2, 3, 0]]).as_matrix()
 
 
 def _quat_xyzw(r: np.ndarray) -> np.ndarray:
-    """Quaternions (x, y, z, w) of rotation matrices (N, 3, 3) (Shepperd's method, w >= 0)."""
-    out = np.empty((r.shape[0], 4))
-    for i, m in enumerate(r):
-        tr = np.trace(m)
-        if tr > 0:
-            s = 2.0 * np.sqrt(tr + 1.0)
-            q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
-        else:
-            k = int(np.argmax(np.diag(m)))
-            a, b, c = k, (k + 1) % 3, (k + 2) % 3
-            s = 2.0 * np.sqrt(1.0 + m[a, a] - m[b, b] - m[c, c])
-            q = [0.0, 0.0, 0.0, (m[c, b] - m[b, c]) / s]
-            q[a] = 0.25 * s
-            q[b] = (m[b, a] + m[a, b]) / s
-            q[c] = (m[c, a] + m[a, c]) / s
-        q = np.asarray(q)
-        out[i] = q if q[3] >= 0 else -q
-    return out
+    """Quaternions (x, y, z, w) of rotation matrices (N, 3, 3), w >= 0 (scipy's Rotation)."""
+    q = Rotation.from_matrix(r).as_quat()
+    return np.where(q[:, 3:4] < 0, -q, q)
+
+
+def add_noise(quat_wxyz: np.ndarray, position_m: np.ndarray, rotation_rad: float, position_m_sd: float, seed: int = 1):
+    """A take's measurement noise: each frame's orientation turned by a random rotation (each axis normal,
+    `rotation_rad` sd) and its position moved (normal, `position_m_sd` per axis)."""
+    rng = np.random.default_rng(seed)
+    n = len(quat_wxyz)
+    r = Rotation.from_rotvec(rng.normal(0.0, rotation_rad, (n, 3))) * \
+        Rotation.from_quat(np.asarray(quat_wxyz, float)[:, [1, 2, 3, 0]])
+    q = r.as_quat()[:, [3, 0, 1, 2]]
+    return q, np.asarray(position_m, float) + rng.normal(0.0, position_m_sd, (n, 3))
 
 
 def motive_pose(position_world_m: np.ndarray, quat_wxyz: np.ndarray):

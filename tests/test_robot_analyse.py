@@ -11,7 +11,7 @@ from laminate.errors import InputError
 from robot.analyse import (AnalysisSettings, TrialData, analyse, analyse_trial, read_sim_cells, write_outputs)
 from robot.mocap import read_motive_csv
 from robot.virtual import IDLE_CURRENT_A, KT_NM_PER_A
-from tests.mocap_helpers import circle_trajectory, write_motive_csv
+from mocap_helpers import circle_trajectory, write_motive_csv
 
 DESIGN = (0.03, 0.04, 1.2, 0.05, 0.4)
 START = datetime(2026, 12, 15, 14, 37, 4, 250000)

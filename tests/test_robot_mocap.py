@@ -7,7 +7,7 @@ import pytest
 
 from laminate.errors import InputError
 from robot.mocap import RigidBodyAxes, body_velocity, parse_motive_csv, read_motive_csv, rigid_body_names
-from tests.mocap_helpers import circle_trajectory, write_motive_csv
+from mocap_helpers import add_noise, circle_trajectory, write_motive_csv
 
 V_MPS, W_RADPS = 0.35, 0.6
 
@@ -100,3 +100,27 @@ def test_bad_input_is_one_line(tmp_path):
     broken[9] = ",".join(cells)
     with pytest.raises(InputError, match="line 10"):
         parse_motive_csv("\n".join(broken), rigid_body="quad")
+
+
+def test_smoothing_differentiator_on_a_noisy_take(tmp_path):
+    """A take that tracks the command exactly scores the velocity reward of the noise-free take (within 0.02)
+    with 2 mrad of orientation and 0.5 mm of position noise per frame; frame-to-frame differences do not."""
+    from simulate.rewards import velocity_tracking
+
+    v, w = 0.3, 0.4
+    t, pos, quat, _ = circle_trajectory(120.0, 4.0, v, w, roll_rad=0.0)  # body v_x = v, w_z = w exactly
+    noisy_q, noisy_p = add_noise(quat, pos, rotation_rad=0.002, position_m_sd=0.0005)
+    clean = read_motive_csv(write_motive_csv(tmp_path / "clean.csv", t, pos, quat), rigid_body="robot")
+    noisy = read_motive_csv(write_motive_csv(tmp_path / "noisy.csv", t, noisy_p, noisy_q), rigid_body="robot")
+    command = np.tile([v, w], (t.size, 1))
+
+    def reward(track, **kw):
+        vel = body_velocity(track, **kw)
+        ok = np.isfinite(vel.v_x)
+        return float(velocity_tracking(vel.v_x[ok], vel.w_z[ok], command[ok]).mean())
+
+    r_clean, r_noisy = reward(clean), reward(noisy)
+    assert r_clean > 0.99
+    assert abs(r_noisy - r_clean) < 0.02, (r_clean, r_noisy)
+    # the unsmoothed difference (a 3-frame window: the central difference) loses most of the reward to noise
+    assert reward(noisy, window_s=0.0) < r_clean - 0.2

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from robot.trials import TrialPlan, frange, open_session, read_manifest, run_session, trial_name
-from tests.mocap_helpers import take_from_ground_truth
+from mocap_helpers import take_from_ground_truth
 
 DESIGN = ("0.06", "0.06", "0.9", "0.0", "0.4")  # a training design of the shipped policy
 # Tolerances of the analysed steady-state means against the simulation's own body velocity (the
