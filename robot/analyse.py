@@ -11,7 +11,8 @@ Per trial (a 2 s run from standing at one command, `legs robot trials`):
   default this machine's). That gives a coarse offset, good to the clocks' agreement. When the
   log holds the IMU gyro, the offset is refined by matching the gyro with the angular velocity
   from motion capture (both in the body frame) over lags within ±`max_clock_error_s`, choosing
-  the lag of the highest summed correlation. A trial whose steady-state window the take does not
+  the lag of the highest summed correlation; the gyro lags the motion by the IMU's latency
+  (`imu_latency_s`), which is added back. A trial whose steady-state window the take does not
   cover (at least `min_coverage` of its ticks with a mocap velocity) is an error.
 - **Velocities.** Body-frame v_x and w_z from motion capture (robot.mocap), sampled at the
   log's ticks; steady state from `steady_from_s` (1 s) to the end; means over it.
@@ -66,6 +67,7 @@ class AnalysisSettings:
     utc_offset_h: float | None = None
     axes: RigidBodyAxes = RigidBodyAxes()
     refine_with_gyro: bool = True
+    imu_latency_s: float = 0.0  # how far the log's gyro lags the motion (the IMU's fusion lag, the bus)
     cot_power: str = "mechanical"  # or "electrical": which power Table 5 and Fig. 9's COT use
     torque_constant_nm_per_a: float = KT_NM_PER_A
     idle_current_a: float = IDLE_CURRENT_A
@@ -77,6 +79,8 @@ class AnalysisSettings:
             raise InputError(f"--steady-from: must be >= 0 s, got {self.steady_from_s}")
         if not (self.max_clock_error_s >= 0 and math.isfinite(self.max_clock_error_s)):
             raise InputError(f"--max-clock-error: must be >= 0 s, got {self.max_clock_error_s}")
+        if not (math.isfinite(self.imu_latency_s) and 0.0 <= self.imu_latency_s <= 0.2):
+            raise InputError(f"--imu-latency: must be in [0, 0.2] s, got {self.imu_latency_s}")
         if not 0 < self.min_coverage <= 1:
             raise InputError(f"--min-coverage: must be in (0, 1], got {self.min_coverage}")
 

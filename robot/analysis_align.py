@@ -78,7 +78,9 @@ def align(trial: TrialData, track: MocapTrack, vel: BodyVelocity, settings: Anal
     offset0 = trial.start_wall_s - start
     offset = offset0
     if settings.refine_with_gyro and trial.gyro_radps is not None:
-        offset = _gyro_lag(trial, vel, offset0, settings.max_clock_error_s)
+        # the gyro at log time t shows the motion of t - imu_latency: the best lag is offset - imu_latency
+        offset = _gyro_lag(trial, vel, offset0 - settings.imu_latency_s, settings.max_clock_error_s) \
+            + settings.imu_latency_s
     return offset
 
 

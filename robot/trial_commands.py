@@ -57,6 +57,9 @@ def register_analysis(rs) -> None:
     p.add_argument("--max-clock-error", type=float, default=1.0, metavar="S",
                    help="how far the laptop's and the capture PC's clocks may disagree (default 1 s)")
     p.add_argument("--no-gyro-align", action="store_true", help="align by the clocks only")
+    p.add_argument("--imu-latency", type=float, default=0.0, metavar="S",
+                   help="how far the logged gyro lags the motion (the IMU's fusion lag; the virtual robot's "
+                        "--sensor-latency), added back when aligning by the gyro (default 0)")
     p.add_argument("--steady-from", type=float, default=1.0, metavar="S", help="steady state from (default 1 s)")
     p.add_argument("--cot-power", choices=("mechanical", "electrical"), default="mechanical",
                    help="COT from mechanical power (current -> torque, times joint velocity; as in simulation) "
@@ -150,6 +153,7 @@ def cmd_analyse(args) -> int:
 
     settings = AnalysisSettings(steady_from_s=args.steady_from, max_clock_error_s=args.max_clock_error,
                                 utc_offset_h=args.mocap_utc_offset, refine_with_gyro=not args.no_gyro_align,
+                                imu_latency_s=args.imu_latency,
                                 cot_power=args.cot_power,
                                 axes=RigidBodyAxes(args.forward_axis, args.up_axis, tuple(args.pivot_offset)))
     if args.mass_kg is not None and not (math.isfinite(args.mass_kg) and args.mass_kg > 0):

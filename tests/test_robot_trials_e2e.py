@@ -21,6 +21,7 @@ DESIGN = ("0.06", "0.06", "0.9", "0.0", "0.4")  # a training design of the shipp
 # virtual robot's ground truth at the same ticks): the take is resampled from 100 Hz ticks to
 # 120 Hz frames and differentiated, so the means agree to about a millimetre per second.
 VX_TOL_MPS = 0.01
+IMU_LATENCY_S = 0.05  # the virtual robot's sensing latency (the trained mean), told to the analysis
 WZ_TOL_RADPS = 0.03
 
 
@@ -63,7 +64,8 @@ def trial_dir(tmp_path_factory):
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     console = open(tmp / "virtual.txt", "w")
     virtual = subprocess.Popen([sys.executable, "-m", "laminate.cli", "robot", "virtual", *DESIGN, "--link", str(link),
-                                "--policy", "shipped", "--duration", "300"], env=env, stdout=console,
+                                "--policy", "shipped", "--duration", "300", "--sensor-latency", str(IMU_LATENCY_S)],
+                               env=env, stdout=console,
                                stderr=subprocess.STDOUT, text=True)
     try:
         for _ in range(600):
@@ -118,7 +120,7 @@ def test_trials_to_table5_with_motion_capture(trial_dir, tmp_path):
              for k, log in enumerate(logs)]
     out = tmp_path / "analysis"
     r = _legs("robot", "analyse", trial_dir, "--mocap", *[t for t, _ in takes], "--rigid-body", "robot",
-              "--mocap-utc-offset", "0", "--out", out, "--json")
+              "--mocap-utc-offset", "0", "--imu-latency", str(IMU_LATENCY_S), "--out", out, "--json")
     assert r.returncode == 0, r.stderr[-3000:]
     report = json.loads(r.stdout)
     rows = sorted(_rows(out / "trials.csv"), key=lambda rw: rw["name"])
