@@ -265,9 +265,11 @@ class Bus:
         sdk = self.sdk
         self.sync_read = sdk.GroupSyncRead(self.port, self.ph, INDIRECT_DATA_1, SERVO_READ_LENGTH)
         self.sync_write = sdk.GroupSyncWrite(self.port, self.ph, XC330["Goal Position"].address, 4)
+        self.torque_write = sdk.GroupSyncWrite(self.port, self.ph, XC330["Torque Enable"].address, 1)
         for i in self.cal.ids:
             self.sync_read.addParam(i)
             self.sync_write.addParam(i, [0, 8, 0, 0])
+            self.torque_write.addParam(i, [0])
         return self
 
     def check_latency_timer(self) -> None:
@@ -444,11 +446,17 @@ class Bus:
             self.write(i, "Bus Watchdog", units)
 
     def torque_off_quietly(self) -> list[str]:
-        """Torque off on every servo that answers (for stops: never raises); returns what failed."""
+        """Torque off on every servo (for stops: never raises): one sync write to all of them first (one
+        packet, no answers to wait for: a servo that stopped answering cannot hold up the others), then
+        each servo's write checked once; returns what failed."""
+        try:
+            self._io(self.torque_write.txPacket)
+        except BusError:
+            pass
         failed = []
         for i in self.cal.ids:
             try:
-                self.write(i, "Torque Enable", 0)
+                self.write(i, "Torque Enable", 0, tries=1)
             except (BusError, InputError) as e:
                 failed.append(str(e))
         return failed

@@ -107,6 +107,7 @@ class BusStats:
     corrupted_in: int = 0
     corrupted_out: int = 0
     faults: list = field(default_factory=list)  # [fault, seconds after torque on it was applied]
+    torque_ever_on: bool = False  # did the host ever turn a servo's torque on
     torque_off_after_fault_s: float | None = None  # from the first fault until no servo that hears the bus has torque
     by_instruction: dict = field(default_factory=dict)
 
@@ -211,6 +212,7 @@ class VirtualRobot:
             if not self._torque_mask.any():
                 return
             self.torque_on_at_s = now_s
+            self.stats.torque_ever_on = True
         while self.pending_faults and now_s - self.torque_on_at_s >= self.pending_faults[0].at_s:
             f = self.pending_faults.pop(0)
             self.stats.faults.append([str(f), round(now_s - self.torque_on_at_s, 4)])

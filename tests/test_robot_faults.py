@@ -94,9 +94,8 @@ def test_ctrl_c_during_set_up_means_no_torque(tmp_path):
     assert proc.returncode == 0, err
     assert stop == {**stop, "reason": "stopped by SIGINT during set-up: torque never turned on", "kind": "signal",
                     "ticks": 0, "torque_was_on": False}
-    assert stats["by_instruction"].get("write", 0) > 0 and "sync write" not in stats["by_instruction"]
-    assert stats["faults"] == [] and stats["torque_off_after_fault_s"] is None
-    # the virtual robot never saw torque on: a fault timed from torque on was never armed
+    # the servos never had torque, and no goal was ever sent (the stop came before or during the set-up writes)
+    assert stats["torque_ever_on"] is False and "sync write" not in stats["by_instruction"]
     r = legs("robot", "replay", str(log), "--json")
     assert r.returncode == 0 and json.loads(r.stdout)["ticks"] == 0
 
