@@ -50,6 +50,15 @@ class SetupStopped(Exception):
     """A stop was asked for during set-up (nothing more is written; torque stays off)."""
 
 
+def retry(attempt, tries: int):
+    """The one retry loop of the runtime: attempt() -> (done, value), up to `tries` times; the last value."""
+    for _ in range(max(tries, 1)):
+        done, value = attempt()
+        if done:
+            break
+    return value
+
+
 def device_name(dxl_id: int, ids=SERVO_IDS, board_id: int = BOARD_ID) -> str:
     """'rl_hip (id 5)' for a servo, 'the IMU board (id 200)' for the board."""
     if dxl_id == board_id:
@@ -152,7 +161,7 @@ class ServoSetup:
         if not 0.0 < self.knee_range_rad < 3.0:
             raise InputError(f"knee range: must be in (0, 3) rad, got {self.knee_range_rad}")
         if not 1 <= round(self.watchdog_s / WATCHDOG_S_PER_UNIT) <= 127:
-            raise InputError(f"--watchdog: must be 0.02 to 2.54 s, got {self.watchdog_s}")
+            raise InputError(f"servo watchdog_s: must be 0.02 to 2.54 s, got {self.watchdog_s}")
 
     def joint_limits_rad(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) per joint: hips +-hip_limit, knees [0, knee range] (goals are clamped to these)."""
@@ -333,15 +342,15 @@ class Bus:
                            f"({type(e).__name__} in dynamixel-sdk: {e})") from None
 
     def _retry(self, call, tries: int = 3):
-        """The one retry loop: call() -> a tuple whose `result` item is the SDK's result; up to `tries` times."""
-        for attempt in range(tries):
+        """An SDK transfer retried: call() -> the SDK's tuple (its `result` item second to last, or first of
+        two); the last tuple when none succeeded."""
+        def attempt():
             out = self._io(call)
             result = out[-2] if len(out) == 3 else out[0]
-            if result == self.sdk.COMM_SUCCESS:
-                break
             if result == self.sdk.COMM_RX_CORRUPT:
                 self.rx_errors += 1
-        return out
+            return result == self.sdk.COMM_SUCCESS, out
+        return retry(attempt, tries)
 
     def ping(self, dxl_id: int) -> tuple[int, int] | None:
         """(model number, firmware version) or None when the device does not answer."""
@@ -463,12 +472,15 @@ class Bus:
 
     def first_read(self, tries: int = 3) -> "Readings":
         """The first good read of a run (retried: the bus has just been busy with set-up)."""
-        for attempt in range(tries):
+        def attempt():
             try:
-                return self.read()
+                return True, self.read()
             except BusError as e:
-                last = e
-        raise BusError(f"no good first read ({last})")
+                return False, e
+        got = retry(attempt, tries)
+        if isinstance(got, BusError):
+            raise BusError(f"no good first read ({got})")
+        return got
 
     # -- per tick ---------------------------------------------------------------------------------
     def read(self) -> Readings:

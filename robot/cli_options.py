@@ -20,7 +20,22 @@ FIELD_FLAGS = {
     "safety max_packet_errors_per_s": "--max-packet-errors",
     "command v_x": "--vx", "command w_z": "--wz", "run duration_s": "--duration",
     "run sensor_delay_s": "--sensor-delay", "servo watchdog_s": "--watchdog",
+    "virtual battery_v": "--battery-v", "virtual temperature_c": "--temperature-c", "virtual missing_ids": "--missing",
+    "virtual imu_fault": "--imu-fault", "virtual start_roll_rad": "--start-roll-deg",
+    "virtual servo_baud": "--servo-baud", "virtual sensor_latency_s": "--sensor-latency",
+    "virtual start_knee_offset_rad": "--start-knee-deg", "virtual faults": "--fault",
+    "analysis cot_power": "--cot-power", "analysis steady_from_s": "--steady-from",
+    "analysis max_clock_error_s": "--max-clock-error", "analysis imu_latency_s": "--imu-latency",
+    "trials repeats": "--repeats", "trials duration_s": "--duration",
 }
+
+
+def flags(build):
+    """build() with an InputError's field name replaced by its CLI flag (the library names fields)."""
+    try:
+        return build()
+    except InputError as e:
+        raise flag_error(e) from None
 
 
 def flag_error(e: InputError) -> InputError:
@@ -81,7 +96,7 @@ def safety_arguments(p) -> None:
                         "conventions.robot.sensor_delay_s)")
     p.add_argument("--realtime", choices=("auto", "off"), default="auto",
                    help="auto: ask for real-time scheduling (SCHED_FIFO), else a higher priority (nice), and say "
-                        "which was granted; off: leave the scheduling alone")
+                        "which was granted; off: leave the scheduling alone (default auto)")
     p.add_argument("--require-calibration", action="store_true",
                    help="refuse to run without --calibration (default: warn)")
 
@@ -131,3 +146,14 @@ def check_calibration(args, say) -> None:
 def open_bus(args, fast: bool = True):
     from .bus import Bus
     return Bus(args.port, calibration(args.calibration), baud=args.baud, fast_sync_read=fast).open()
+
+
+def run_header(args, folder, contract, design, mode, bus, config, limits) -> dict:
+    """The tick log's header of a run (or a trial)."""
+    return {"port": args.port, "policy": str(folder), "design": design, "command_mode": mode,
+            "rate_hz": contract["control_rate_hz"], "calibration": bus.cal.to_dict(),
+            "calibrated": args.calibration is not None, "safety": config.safety.__dict__,
+            "watchdog_s": config.watchdog_s, "sensor_delay_s": config.sensor_delay_s,
+            "duration_s": config.duration_s, "soft_start_s": config.safety.soft_start_s,
+            "command_limits": limits.to_dict() if limits is not None else None,
+            "observation_labels": [lab for t in contract["observation"]["terms"] for lab in t["labels"]]}

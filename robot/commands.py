@@ -12,8 +12,8 @@ import sys
 
 from laminate.errors import InputError
 
-from .cli_options import (check_calibration, design_values, flag_error, open_bus, port_arguments, run_config,
-                          safety_arguments)
+from .cli_options import (check_calibration, design_values, flag_error, flags, open_bus, port_arguments, run_config,
+                          run_header, safety_arguments)
 
 def _leg(args, contract: dict | None = None):
     """The solved leg the leg options name (laminate.resolve; exit 1 when no valid leg exists). With a
@@ -182,17 +182,6 @@ def cmd_calibrate(args) -> int:
     return 0
 
 
-def run_header(args, folder, contract, design, mode, bus, config, limits) -> dict:
-    """The tick log's header of a run (or a trial)."""
-    return {"port": args.port, "policy": str(folder), "design": design, "command_mode": mode,
-            "rate_hz": contract["control_rate_hz"], "calibration": bus.cal.to_dict(),
-            "calibrated": args.calibration is not None, "safety": config.safety.__dict__,
-            "watchdog_s": config.watchdog_s, "sensor_delay_s": config.sensor_delay_s,
-            "duration_s": config.duration_s, "soft_start_s": config.safety.soft_start_s,
-            "command_limits": limits.to_dict() if limits is not None else None,
-            "observation_labels": [lab for t in contract["observation"]["terms"] for lab in t["labels"]]}
-
-
 def cmd_run(args) -> int:
     from .bus import ServoSetup
     from .command_limits import command_limits
@@ -214,7 +203,7 @@ def cmd_run(args) -> int:
         except InputError as e:
             raise flag_error(e) from None
     check_calibration(args, _say)
-    setup = ServoSetup(knee_range_rad=design[2], watchdog_s=args.watchdog)
+    setup = flags(lambda: ServoSetup(knee_range_rad=design[2], watchdog_s=args.watchdog))
     policy = OnnxPolicy(folder, contract)
     stop_flag: list = []
     handlers = {s: signal.signal(s, lambda n, _f: stop_flag.append(signal.Signals(n).name))
@@ -286,11 +275,11 @@ def cmd_virtual(args) -> int:
     if latency is None:  # the trained latency's mean (the shipped policy's contract when none is named)
         c = contract if contract is not None else load_contract(policy_folder("shipped"))
         latency = float(c.get("latency", {}).get("sensor_latency_s", 0.0))
-    options = VirtualOptions(battery_v=args.battery_v, temperature_c=args.temperature_c,
-                             missing_ids=tuple(args.missing), start_roll_rad=math.radians(args.start_roll_deg),
-                             imu_fault=args.imu_fault, faults=tuple(parse_fault(f) for f in args.fault),
-                             servo_baud=args.servo_baud, sensor_latency_s=latency,
-                             start_knee_offset_rad=math.radians(args.start_knee_deg))
+    options = flags(lambda: VirtualOptions(
+        battery_v=args.battery_v, temperature_c=args.temperature_c, missing_ids=tuple(args.missing),
+        start_roll_rad=math.radians(args.start_roll_deg), imu_fault=args.imu_fault,
+        faults=tuple(parse_fault(f) for f in args.fault), servo_baud=args.servo_baud, sensor_latency_s=latency,
+        start_knee_offset_rad=math.radians(args.start_knee_deg)))
     robot = VirtualRobot(virtual_model(_leg(args, contract)), options)
     stats = serve(robot, args.link, duration_s=args.duration)
     summary = {k: v for k, v in stats.__dict__.items()}

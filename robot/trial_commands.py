@@ -13,8 +13,8 @@ import sys
 import time
 from pathlib import Path
 
-from .cli_options import (check_calibration, design_values, flag_error, open_bus, port_arguments, run_config,
-                          safety_arguments)
+from .cli_options import (check_calibration, design_values, flag_error, flags, open_bus, port_arguments, run_config,
+                          run_header, safety_arguments)
 
 
 def register_analysis(rs) -> None:
@@ -80,7 +80,6 @@ def cmd_trials(args) -> int:
 
     from .bus import ServoSetup
     from .command_limits import command_limits
-    from .commands import run_header
     from .log import TickLog
     from .loop import OnnxPolicy, load_contract, policy_folder, run
     from .teleop import FixedCommand, Keyboard, interactive
@@ -97,9 +96,9 @@ def cmd_trials(args) -> int:
         values = frange(default, field_name)
         return tuple(v for v in values if lim is None or abs(v) <= lim + 1e-9)
 
-    plan = TrialPlan(vx_mps=grid(args.vx, "-0.8:0.8:0.2", "--vx", limits and limits.max_vx_mps),
-                     wz_radps=grid(args.wz, "-0.4:0.4:0.2", "--wz", limits and limits.max_wz_radps),
-                     repeats=args.repeats, duration_s=args.duration)
+    plan = flags(lambda: TrialPlan(vx_mps=grid(args.vx, "-0.8:0.8:0.2", "--vx", limits and limits.max_vx_mps),
+                                   wz_radps=grid(args.wz, "-0.4:0.4:0.2", "--wz", limits and limits.max_wz_radps),
+                                   repeats=args.repeats, duration_s=args.duration))
     if limits is not None:
         for vx in plan.vx_mps:
             for wz in plan.wz_radps:
@@ -112,7 +111,7 @@ def cmd_trials(args) -> int:
     check_calibration(args, _say)
     pause = timed_pause(args.pause, say=_say) if args.pause is not None else prompt_pause()
     config = run_config(args, contract, plan.duration_s)
-    setup = ServoSetup(knee_range_rad=design[2], watchdog_s=args.watchdog)
+    setup = flags(lambda: ServoSetup(knee_range_rad=design[2], watchdog_s=args.watchdog))
     manifest = open_session(args.out, design, str(folder), plan, args.mass_kg, args.label)
     policy = OnnxPolicy(folder, contract)
     bus = open_bus(args)
@@ -151,11 +150,10 @@ def cmd_analyse(args) -> int:
     from .analyse import AnalysisSettings, analyse, design_mass_kg, load_trials, read_sim_cells, write_outputs
     from .mocap import RigidBodyAxes, read_motive_csv
 
-    settings = AnalysisSettings(steady_from_s=args.steady_from, max_clock_error_s=args.max_clock_error,
-                                utc_offset_h=args.mocap_utc_offset, refine_with_gyro=not args.no_gyro_align,
-                                imu_latency_s=args.imu_latency,
-                                cot_power=args.cot_power,
-                                axes=RigidBodyAxes(args.forward_axis, args.up_axis, tuple(args.pivot_offset)))
+    settings = flags(lambda: AnalysisSettings(
+        steady_from_s=args.steady_from, max_clock_error_s=args.max_clock_error, utc_offset_h=args.mocap_utc_offset,
+        refine_with_gyro=not args.no_gyro_align, imu_latency_s=args.imu_latency, cot_power=args.cot_power,
+        axes=RigidBodyAxes(args.forward_axis, args.up_axis, tuple(args.pivot_offset))))
     if args.mass_kg is not None and not (math.isfinite(args.mass_kg) and args.mass_kg > 0):
         raise InputError(f"--mass-kg: must be > 0, got {args.mass_kg}")
     trials, labels, manifests = load_trials(args.dir, say=_say)

@@ -58,9 +58,9 @@ class TrialPlan:
 
     def __post_init__(self):
         if not (isinstance(self.repeats, int) and 1 <= self.repeats <= 100):
-            raise InputError(f"--repeats: must be an integer in 1..100, got {self.repeats!r}")
+            raise InputError(f"trials repeats: must be an integer in 1..100, got {self.repeats!r}")
         if not (math.isfinite(self.duration_s) and 0 < self.duration_s <= 60):
-            raise InputError(f"--duration: must be in (0, 60] s, got {self.duration_s}")
+            raise InputError(f"trials duration_s: must be in (0, 60] s, got {self.duration_s}")
         for name, vals, limit in (("--vx", self.vx_mps, 2.0), ("--wz", self.wz_radps, 3.0)):
             if not vals or any(abs(v) > limit for v in vals):
                 raise InputError(f"{name}: values must lie within ±{limit}, got {list(vals)}")

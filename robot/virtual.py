@@ -71,26 +71,26 @@ class VirtualOptions:
 
     def __post_init__(self):
         if not (6.0 <= self.battery_v <= 14.0):
-            raise InputError(f"--battery-v: must be in [6, 14] V, got {self.battery_v}")
+            raise InputError(f"virtual battery_v: must be in [6, 14] V, got {self.battery_v}")
         if not (-20.0 <= self.temperature_c <= 100.0):
-            raise InputError(f"--temperature-c: must be in [-20, 100] degC, got {self.temperature_c}")
+            raise InputError(f"virtual temperature_c: must be in [-20, 100] degC, got {self.temperature_c}")
         bad = [i for i in self.missing_ids if i not in SERVO_IDS and i != self.board_id]
         if bad:
-            raise InputError(f"--missing: ids must be servo ids 1-8 or the board ({self.board_id}), got {bad}")
+            raise InputError(f"virtual missing_ids: must be servo ids 1-8 or the board ({self.board_id}), got {bad}")
         if self.imu_fault not in (None, "zeros"):
-            raise InputError(f"--imu-fault: expected 'zeros', got {self.imu_fault!r}")
+            raise InputError(f"virtual imu_fault: expected 'zeros', got {self.imu_fault!r}")
         if not math.isfinite(self.start_roll_rad) or abs(self.start_roll_rad) > math.pi:
-            raise InputError(f"--start-roll-deg: must be within +-180, got {math.degrees(self.start_roll_rad)}")
+            raise InputError(f"virtual start_roll_rad: must be within +-180 deg, got {math.degrees(self.start_roll_rad):g} deg")
         if self.servo_baud not in BAUD_RATES.values():
-            raise InputError(f"--servo-baud: must be one of {', '.join(map(str, BAUD_RATES.values()))}, "
+            raise InputError(f"virtual servo_baud: must be one of {', '.join(map(str, BAUD_RATES.values()))}, "
                              f"got {self.servo_baud}")
         if not (math.isfinite(self.sensor_latency_s) and 0.0 <= self.sensor_latency_s <= 0.2):
-            raise InputError(f"--sensor-latency: must be in [0, 0.2] s, got {self.sensor_latency_s}")
+            raise InputError(f"virtual sensor_latency_s: must be in [0, 0.2] s, got {self.sensor_latency_s}")
         if not (math.isfinite(self.start_knee_offset_rad) and abs(self.start_knee_offset_rad) <= 1.5):
-            raise InputError(f"--start-knee-deg: must be within +-86, got {math.degrees(self.start_knee_offset_rad)}")
+            raise InputError(f"virtual start_knee_offset_rad: must be within +-86 deg, got {math.degrees(self.start_knee_offset_rad):g} deg")
         for f in self.faults:
             if f.id is not None and f.id not in SERVO_IDS and not (f.kind == "drop" and f.id == self.board_id):
-                raise InputError(f"--fault {f}: id must be a servo id 1-8"
+                raise InputError(f"virtual faults: {f}: id must be a servo id 1-8"
                                  f"{f' or the board ({self.board_id})' if f.kind == 'drop' else ''}")
 
 

@@ -144,3 +144,20 @@ def test_scan_without_answers_suggests_baud_and_power(tmp_path):
     assert r.returncode == 1 and [d["found"] for d in out["devices"]] == [False] * 8 + [True]
     assert any("57600 baud" in a for a in out["advice"]) and any("power" in a for a in out["advice"])
     assert "hint: the IMU board answers but no servo does" in text.stdout
+
+
+def test_fault_specs_and_bad_input(tmp_path):
+    from laminate.errors import InputError
+    from robot.faults import Fault, parse_fault
+
+    assert parse_fault("torque-off:3@1.5") == Fault("torque-off", 1.5, 3)
+    assert parse_fault("brownout@0") == Fault("brownout", 0.0)
+    assert str(parse_fault("drop:200@2")) == "drop:200@2"
+    for text, words in (("bogus", r"expected KIND\[:ID\]@SECONDS"), ("melt:1@2", "melt:1@2: must be one of torque-off"),
+                        ("reboot@1", "needs a device id"), ("imu-freeze:200@1", "takes no id"),
+                        ("reboot:1@-2", "the time must be >= 0 s")):
+        with pytest.raises(InputError, match=words):
+            parse_fault(text)
+    r = legs("robot", "virtual", *DESIGN, "--link", str(tmp_path / "tty"), "--fault", "torque-off:9@1")
+    assert r.returncode == 2 and r.stderr.strip() == \
+        "legs robot virtual: error: --fault: torque-off:9@1: id must be a servo id 1-8"
