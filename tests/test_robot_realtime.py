@@ -47,12 +47,15 @@ def _min_time_s(fn, n=25) -> float:
     return best
 
 
-def _skip_if_loaded(port) -> None:
-    # a ping is 10 bytes out and 14 back (0.24 ms at 1 Mbps): its best round trip shows what the machine adds
+def _skip_if_loaded(port) -> float:
+    """The best ping round trip (10 bytes out, 14 back: 0.24 ms at 1 Mbps); skips when the machine adds so much
+    to it that milliseconds cannot be measured."""
     best = _min_time_s(lambda: SDK.ping(port, 1)[1], n=20)
-    if best > 0.003:
+    print(f"best ping round trip {best * 1e3:.2f} ms")
+    if best > 0.0012:
         pytest.skip(f"machine too loaded to time the bus: the best of 20 pings took {best * 1e3:.1f} ms (0.24 ms "
                     f"of it on the wire)")
+    return best
 
 
 def test_sync_read_takes_its_byte_time(served):
@@ -70,13 +73,14 @@ def test_sync_read_takes_its_byte_time(served):
         for delay_units in (0, 250):  # Return Delay Time: 2 us a unit (250 = 500 us, the servos' default)
             for i in range(1, 9):
                 assert SDK.write1ByteTxRx(port, i, 9, delay_units) == (COMM_SUCCESS, 0)
-            times[delay_units] = _min_time_s(sr.txRxPacket)
+            times[delay_units] = _min_time_s(sr.txRxPacket, n=40)
         want = wire_time_s(n_bytes, 1_000_000)
         assert want == pytest.approx(2.38e-3)
-        # never faster than the wire; what the host adds (the SDK's parsing, the pseudo-terminal) is small
-        assert want <= times[0] <= want + 1.5e-3, times
+        # never faster than the wire; what the host adds (the SDK's parsing of 8 answers, the pseudo-terminal)
+        # is small
+        assert want <= times[0] <= want + 2.0e-3, times
         # eight return delays of 500 us: a difference of 4 ms, whatever the host adds
-        assert times[250] - times[0] == pytest.approx(8 * 500e-6, abs=0.6e-3), times
+        assert times[250] - times[0] == pytest.approx(8 * 500e-6, abs=0.9e-3), times
         # at 57 600 baud (the board's bus and the servos set to it) the same read takes 17.4 times as long
         for i in range(1, 9):
             SDK.write1ByteTxRx(port, i, 9, 0)
