@@ -186,7 +186,7 @@ def cmd_run(args) -> int:
     from .bus import ServoSetup
     from .command_limits import command_limits
     from .log import TickLog
-    from .loop import OnnxPolicy, load_contract, policy_folder, run
+    from .loop import load_contract, policy_folder, run
     from .teleop import FixedCommand, Keyboard, interactive, teleop_source
 
     design = design_values(args)
@@ -204,7 +204,7 @@ def cmd_run(args) -> int:
             raise flag_error(e) from None
     check_calibration(args, _say)
     setup = flags(lambda: ServoSetup(knee_range_rad=design[2], watchdog_s=args.watchdog))
-    policy = OnnxPolicy(folder, contract)
+    policy = contract.policy(threads=1)
     stop_flag: list = []
     handlers = {s: signal.signal(s, lambda n, _f: stop_flag.append(signal.Signals(n).name))
                 for s in (signal.SIGINT, signal.SIGTERM)}
@@ -273,8 +273,7 @@ def cmd_virtual(args) -> int:
         contract = load_contract(policy_folder(args.policy))
     latency = args.sensor_latency
     if latency is None:  # the trained latency's mean (the shipped policy's contract when none is named)
-        c = contract if contract is not None else load_contract(policy_folder("shipped"))
-        latency = float(c.get("latency", {}).get("sensor_latency_s", 0.0))
+        latency = (contract if contract is not None else load_contract(policy_folder("shipped"))).sensor_latency_s
     options = flags(lambda: VirtualOptions(
         battery_v=args.battery_v, temperature_c=args.temperature_c, missing_ids=tuple(args.missing),
         start_roll_rad=math.radians(args.start_roll_deg), imu_fault=args.imu_fault,

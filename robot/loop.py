@@ -22,7 +22,6 @@ fault) turn the torque off at once. Every stop is logged with its reason.
 from __future__ import annotations
 
 import importlib.util
-import json
 import math
 import os
 import time
@@ -32,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from laminate.errors import InputError
+from simulate.contract import CONTRACT_NAME, QUADRUPED_TASK, Contract, DelayLine
 
 from .bus import Bus, BusError, ServoSetup, SetupStopped
 from .command_limits import CommandLimits
@@ -39,7 +39,7 @@ from .health import DeadlineMonitor, HealthMonitor
 from .log import TickLog
 from .safety import SafetyConfig, action_fault, clamp_goals, observation_fault, settle_goal, soft_start_goal
 
-CONTRACT_NAME = "contract.json"
+__all__ = ["CONTRACT_NAME", "DelayLine", "RunConfig", "Stop", "load_contract", "policy_folder", "run"]
 
 
 def policy_folder(source: str) -> Path:
@@ -56,35 +56,9 @@ def policy_folder(source: str) -> Path:
     return folder
 
 
-def load_contract(folder: Path) -> dict:
-    try:
-        contract = json.loads((folder / CONTRACT_NAME).read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise InputError(f"--policy: {folder / CONTRACT_NAME} is not readable ({e})") from None
-    if contract.get("format") != "legs-policy-contract" or contract.get("task") != "quadruped locomotion":
-        raise InputError(f"--policy: {folder / CONTRACT_NAME} is not a quadruped policy contract")
-    return contract
-
-
-class OnnxPolicy:
-    """The exported network on ONNX Runtime (one thread: the loop's latency matters, not throughput)."""
-
-    def __init__(self, folder: Path, contract: dict):
-        import onnxruntime as ort
-
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = 1
-        opts.inter_op_num_threads = 1
-        path = folder / contract["policy"]["onnx"]
-        try:
-            self.session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
-        except Exception as e:  # onnxruntime raises its own types for missing or broken files
-            raise InputError(f"--policy: cannot load {path} ({type(e).__name__})") from None
-        self.input = contract["policy"]["input"]["name"]
-        self.output = contract["policy"]["output"]["name"]
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        return self.session.run([self.output], {self.input: obs.astype(np.float32)})[0][0]
+def load_contract(folder: Path) -> Contract:
+    """The folder's checked contract (simulate.contract), which must be the quadruped's."""
+    return Contract.load(folder).require_task(QUADRUPED_TASK)
 
 
 @dataclass(frozen=True)
@@ -151,30 +125,10 @@ def request_realtime(mode: str) -> tuple[str, callable]:
                 "limit in /etc/security/limits.conf)", lambda: None)
 
 
-class DelayLine:
-    """Sensed frames delayed by a fixed time, linear between ticks (the contract's latency buffer rule:
-    before it has history every slot holds the first frame)."""
-
-    def __init__(self, delay_s: float, period_s: float):
-        self.d = delay_s / period_s
-        self.frames: list[np.ndarray] = []
-        self.size = int(math.ceil(self.d)) + 2
-
-    def __call__(self, frame: np.ndarray) -> np.ndarray:
-        if self.d == 0:
-            return frame
-        if not self.frames:
-            self.frames = [frame] * self.size
-        self.frames = self.frames[1:] + [frame]
-        k = int(math.floor(self.d))
-        frac = self.d - k
-        return (1 - frac) * self.frames[-1 - k] + frac * self.frames[-2 - k]
-
-
 class Controller:
     """One run's state and its `tick()`: everything the loop does in a tick, with no timing of its own."""
 
-    def __init__(self, bus: Bus, policy, contract: dict, design, source, log: TickLog, config: RunConfig,
+    def __init__(self, bus: Bus, policy, contract: Contract, design, source, log: TickLog, config: RunConfig,
                  setup: ServoSetup, limits: CommandLimits | None = None, say=print):
         from simulate.observation import ContractObservation
 
@@ -193,7 +147,7 @@ class Controller:
         self.soft_ticks = int(round(safety.soft_start_s * self.rate))
         self.policy_ticks = None if config.duration_s is None else int(round(config.duration_s * self.rate))
         self.settle_ticks = int(round(safety.settle_s * self.rate))
-        self.delay = DelayLine(config.sensor_delay_s, self.period)
+        self.delay = contract.delay_line(config.sensor_delay_s)  # simulate.contract's DelayLine
         self.health = HealthMonitor(safety, self.rate, board_id=bus.cal.board_id)
         self.goal = None
         self.start_pose = None
@@ -299,7 +253,7 @@ class Controller:
         infer_s, action = None, None
         if phase == "policy":
             ti = time.perf_counter()
-            action = np.clip(self.policy(obs), -1.0, 1.0)
+            action = self.policy(obs)[0]  # clipped to [-1, 1]
             infer_s = time.perf_counter() - ti
             fault = action_fault(action)
             if fault:
@@ -333,7 +287,7 @@ class Controller:
         return None
 
 
-def run(bus: Bus, policy, contract: dict, design, source, log: TickLog, config: RunConfig,
+def run(bus: Bus, policy, contract: Contract, design, source, log: TickLog, config: RunConfig,
         stop_flag: list, setup: ServoSetup, say=print, limits: CommandLimits | None = None) -> dict:
     """Set up, soft start, run the policy; always ends with torque off (if it was ever on) and a stop line.
 

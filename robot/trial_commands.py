@@ -81,7 +81,7 @@ def cmd_trials(args) -> int:
     from .bus import ServoSetup
     from .command_limits import command_limits
     from .log import TickLog
-    from .loop import OnnxPolicy, load_contract, policy_folder, run
+    from .loop import load_contract, policy_folder, run
     from .teleop import FixedCommand, Keyboard, interactive
     from .trials import TrialPlan, frange, open_session, prompt_pause, run_session, timed_pause
 
@@ -113,7 +113,7 @@ def cmd_trials(args) -> int:
     config = run_config(args, contract, plan.duration_s)
     setup = flags(lambda: ServoSetup(knee_range_rad=design[2], watchdog_s=args.watchdog))
     manifest = open_session(args.out, design, str(folder), plan, args.mass_kg, args.label)
-    policy = OnnxPolicy(folder, contract)
+    policy = contract.policy(threads=1)
     bus = open_bus(args)
 
     def run_one(command, log_path: Path) -> dict:

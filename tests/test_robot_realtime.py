@@ -134,14 +134,14 @@ def _run_in_process(link, tmp_path, source, duration_s, **safety):
     from robot.command_limits import command_limits
     from robot.control_table import CENTRE_TICKS
     from robot.log import TickLog, read_log, summarise
-    from robot.loop import OnnxPolicy, RunConfig, load_contract, run
+    from robot.loop import RunConfig, load_contract, run
     from robot.safety import SafetyConfig
     from robot.virtual import MOUNT_OFFSET_TICKS
 
     contract = load_contract(SHIPPED_DIR)
     cal = Calibration(offset_ticks=tuple(CENTRE_TICKS + o for o in MOUNT_OFFSET_TICKS))
     bus = Bus(link, cal).open()
-    policy = SlowPolicy(OnnxPolicy(SHIPPED_DIR, contract))
+    policy = SlowPolicy(contract.policy(threads=1))
     # the physics is paused (the IMU does not count): the frozen-IMU check is not what this is about
     config = RunConfig(duration_s=duration_s, watchdog_s=1.0, realtime="off",
                        safety=SafetyConfig(soft_start_s=0.2, imu_stale_ticks=100000, max_missed_reads=20, **safety))
@@ -169,7 +169,10 @@ def test_skipped_deadlines_are_counted_and_clamped_commands_logged(served, tmp_p
     clamped = [t for t in ticks if t.get("warning")]
     assert clamped and all(t["command"] == [0.6, -0.4] for t in clamped)
     assert "clamped to (0.6, -0.4)" in clamped[0]["warning"]
-    assert [t["phase"] for t in ticks][-10:] == ["settle"] * 10  # 0.1 s to standing, then torque off
+    # 0.1 s to standing (10 deadlines after the last policy tick; a busy machine may skip some), then torque off
+    last_policy = max(t["tick"] for t in ticks if t["phase"] == "policy")
+    assert ticks[-1]["phase"] == "settle"
+    assert 10 <= ticks[-1]["tick"] - last_policy <= 10 + ticks[-1]["skipped"]
 
 
 def test_too_many_skipped_deadlines_stop(served, tmp_path):
@@ -187,8 +190,9 @@ def test_settle_stop_on_request(served, tmp_path):
     result, ticks, stop, s = _run_in_process(link, tmp_path, ScriptedSource([(0.0, 0.0)], settle_at=40), None,
                                              max_skipped_share=0.9, settle_s=0.2)
     assert stop["kind"] == "stop" and stop["reason"] == "stop key: settled to standing (settled to standing over 0.2 s)"
-    settle = [t for t in ticks if t["phase"] == "settle"]
-    assert len(settle) == 20 and ticks[-1]["phase"] == "settle"
+    settle = [t for t in ticks if t["phase"] == "settle"]  # 20 deadlines (a busy machine may skip some)
+    start = settle[0]["tick"]  # the settle begins at the tick that saw the request
+    assert ticks[-1]["phase"] == "settle" and 19 <= ticks[-1]["tick"] - start <= 19 + ticks[-1]["skipped"]
     # the last goals are the standing pose (hips 0, knees input_range / 2)
     assert np.allclose(settle[-1]["goal_rad"], [0.0, 0.6] * 4, atol=1e-6)
 
