@@ -9,9 +9,11 @@ p50/p99 (in the loop, and alone over --inferences calls). The load of the machin
 virtual robot and the runtime share its cores.
 
 Part 2 (the fault table; --no-faults skips it): for each fault kind, a fresh virtual robot with
-`--fault KIND[:ID]@1.5` (1.5 s after torque on: in the policy phase) and a run on it; per fault the
-stop reason, the exit code, and the time from the fault to the last servo's torque off (the
-virtual robot's own clock).
+`--fault KIND[:ID]@1.5` (1.5 s after torque on: in the policy phase) and a run on it (with
+--max-skipped-share 0.9, so that a loaded machine's skipped deadlines do not stop it first); per
+fault the stop reason, the exit code, and the time from the fault to the last servo's torque off
+(the virtual robot's own clock; a servo that stopped answering is not counted: its own bus
+watchdog holds it).
 
 Last line: one JSON object.
 
@@ -110,7 +112,8 @@ def fault_table(tmp: Path) -> list[dict]:
     rows = []
     for k, fault in enumerate(FAULTS):
         link, log = tmp / f"tty{k}", tmp / f"fault{k}.jsonl"
-        extra = ("--max-missed-reads", "3") if fault.startswith("drop") else ("--max-missed-reads", "10")
+        # room for a loaded machine's skipped deadlines: the table is about the fault's own stop
+        extra = ("--max-missed-reads", "3" if fault.startswith("drop") else "10", "--max-skipped-share", "0.9")
         robot = VirtualRobotProcess(DESIGN, link, "--fault", fault)
         try:
             r = legs(*run_args(link, log, 4, *extra))
