@@ -133,3 +133,35 @@ def test_host_killed_leaves_servos_in_watchdog_error(tmp_path):
         port.closePort()
     finally:
         robot.stop()
+
+
+def test_sensing_latency_delays_what_the_sensors_report():
+    """With a 0.05 s sensing latency the servos report the joint angle of 0.05 s ago (the truth is not delayed)."""
+    import numpy as np
+
+    from laminate.design import Design
+    from laminate.resolve import solve_leg
+    from robot.control_table import RAD_PER_TICK
+    from robot.virtual import VirtualOptions, VirtualRobot, virtual_model
+
+    model = virtual_model(solve_leg(Design(0.08, 0.06, 1.2, 0.0, 1.2)).leg)
+    robot = VirtualRobot(model, VirtualOptions(sensor_latency_s=0.05))
+    lay, dt = robot.layout, float(model.opt.timestep)
+    for i, servo in robot.servos.items():  # torque on, every hip told to swing 0.3 rad
+        servo.set("Torque Enable", 1)
+        servo.set("Goal Position", servo.get("Present Position") + (200 if i % 2 else 0))
+    robot._dirty = True
+    truth, reported = [], []
+    for k in range(150):
+        robot.step(k * dt)
+        truth.append(robot.data.qpos[lay.joint_qpos].copy())
+        robot.refresh()
+        reported.append(np.array([robot.ticks_to_angle(j, robot.servos[j + 1].get("Present Position"))
+                                  for j in range(8)]))
+    truth, reported = np.array(truth), np.array(reported)
+    lag = int(round(0.05 / dt))  # 25 physics steps
+    assert np.abs(truth[:-lag] - truth[lag:]).max() > 20 * RAD_PER_TICK  # the joints did move
+    # the reported angle at step k is the true angle of step k - 25 (to the tick; the history holds each
+    # step's state as the step began)
+    assert np.abs(reported[lag:] - truth[:-lag]).max() <= 1.5 * RAD_PER_TICK + np.abs(np.diff(truth, axis=0)).max()
+    assert np.abs(reported[lag:] - truth[lag:]).max() > 10 * RAD_PER_TICK
