@@ -81,7 +81,8 @@ def trial_dir(tmp_path_factory):
         for _ in range(6):
             r = _legs("robot", "trials", "--port", link, "--policy", "shipped", *DESIGN, "--out", out,
                       "--vx", "0.2,0.4", "--wz", "0", "--repeats", "1", "--pause", "0", "--soft-start", "1",
-                      "--watchdog", "0.5", "--max-missed-reads", "10", "--label", "d_test")
+                      "--watchdog", "0.5", "--max-missed-reads", "10", "--max-skipped-share", "0.9",
+                      "--label", "d_test")
             assert r.returncode == 0, r.stderr[-3000:]
             done = _redo_lagging(out)
             if done == 2:
@@ -141,7 +142,8 @@ def test_trials_to_table5_with_motion_capture(trial_dir, tmp_path):
     for row, log, (_, take_t0) in zip(rows, logs, takes):
         _, ticks, _ = read_log(log)
         first = next(t for t in ticks if t["phase"] == "policy" and not t.get("missed_read"))
-        assert abs(float(row["offset_s"]) - (first["ground_truth"]["time_s"] - take_t0)) < 0.02
+        error = float(row["offset_s"]) - (first["ground_truth"]["time_s"] - take_t0)
+        assert abs(error) < 0.02, (error, row["offset_s"])
     t5 = report["table5"][0]
     assert t5["label"] == "d_test"
     best = max(rows, key=lambda rw: abs(float(rw["vx_mean"])))
