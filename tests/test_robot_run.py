@@ -17,6 +17,10 @@ def test_walks_forward_at_0_2(tmp_path):
                 break
         assert r.returncode == 0 and [d["id"] for d in devices if d["found"]] == [1, 2, 3, 4, 5, 6, 7, 8, 200]
         assert all(abs(d["voltage_v"] - 11.1) < 1e-9 for d in devices[:8]) and devices[0]["model_number"] == 1210
+        # each servo's torque, bus watchdog and hardware error state (a fresh robot: off, off, none)
+        assert all((d["torque_on"], d["watchdog"], d["hardware_error"]) == (0, 0, 0) for d in devices[:8])
+        text = legs("robot", "scan", "--port", robot.link).stdout
+        assert "id   1 fl_hip   : model 1210, firmware 52, 11.1 V, torque off, watchdog off, no hardware error" in text
         cal = tmp_path / "cal.json"
         r = legs("robot", "calibrate", "--port", robot.link, *DESIGN, "--out", cal)
         assert r.returncode == 0, r.stderr
