@@ -14,13 +14,14 @@ import numpy as np
 import pytest
 
 from robot.trials import TrialPlan, frange, open_session, read_manifest, run_session, trial_name
-from tests.mocap_helpers import take_from_ground_truth
+from mocap_helpers import take_from_ground_truth
 
 DESIGN = ("0.06", "0.06", "0.9", "0.0", "0.4")  # a training design of the shipped policy
 # Tolerances of the analysed steady-state means against the simulation's own body velocity (the
 # virtual robot's ground truth at the same ticks): the take is resampled from 100 Hz ticks to
 # 120 Hz frames and differentiated, so the means agree to about a millimetre per second.
 VX_TOL_MPS = 0.01
+IMU_LATENCY_S = 0.05  # the virtual robot's sensing latency (the trained mean), told to the analysis
 WZ_TOL_RADPS = 0.03
 
 
@@ -63,7 +64,8 @@ def trial_dir(tmp_path_factory):
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     console = open(tmp / "virtual.txt", "w")
     virtual = subprocess.Popen([sys.executable, "-m", "laminate.cli", "robot", "virtual", *DESIGN, "--link", str(link),
-                                "--policy", "shipped", "--duration", "300"], env=env, stdout=console,
+                                "--policy", "shipped", "--duration", "300", "--sensor-latency", str(IMU_LATENCY_S)],
+                               env=env, stdout=console,
                                stderr=subprocess.STDOUT, text=True)
     try:
         for _ in range(600):
@@ -79,7 +81,8 @@ def trial_dir(tmp_path_factory):
         for _ in range(6):
             r = _legs("robot", "trials", "--port", link, "--policy", "shipped", *DESIGN, "--out", out,
                       "--vx", "0.2,0.4", "--wz", "0", "--repeats", "1", "--pause", "0", "--soft-start", "1",
-                      "--watchdog", "0.5", "--max-missed-reads", "10", "--label", "d_test")
+                      "--watchdog", "0.5", "--max-missed-reads", "10", "--max-skipped-share", "0.9",
+                      "--label", "d_test")
             assert r.returncode == 0, r.stderr[-3000:]
             done = _redo_lagging(out)
             if done == 2:
@@ -118,7 +121,7 @@ def test_trials_to_table5_with_motion_capture(trial_dir, tmp_path):
              for k, log in enumerate(logs)]
     out = tmp_path / "analysis"
     r = _legs("robot", "analyse", trial_dir, "--mocap", *[t for t, _ in takes], "--rigid-body", "robot",
-              "--mocap-utc-offset", "0", "--out", out, "--json")
+              "--mocap-utc-offset", "0", "--imu-latency", str(IMU_LATENCY_S), "--out", out, "--json")
     assert r.returncode == 0, r.stderr[-3000:]
     report = json.loads(r.stdout)
     rows = sorted(_rows(out / "trials.csv"), key=lambda rw: rw["name"])
@@ -139,7 +142,8 @@ def test_trials_to_table5_with_motion_capture(trial_dir, tmp_path):
     for row, log, (_, take_t0) in zip(rows, logs, takes):
         _, ticks, _ = read_log(log)
         first = next(t for t in ticks if t["phase"] == "policy" and not t.get("missed_read"))
-        assert abs(float(row["offset_s"]) - (first["ground_truth"]["time_s"] - take_t0)) < 0.02
+        error = float(row["offset_s"]) - (first["ground_truth"]["time_s"] - take_t0)
+        assert abs(error) < 0.02, (error, row["offset_s"])
     t5 = report["table5"][0]
     assert t5["label"] == "d_test"
     best = max(rows, key=lambda rw: abs(float(rw["vx_mean"])))
