@@ -1,6 +1,7 @@
 """The shipped policy (learn/data): loads, runs, and walks as the issue demands, when it is present."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -69,3 +70,20 @@ def test_shipped_policy_curriculum_reach_is_what_the_readme_states():
     reach = json.loads((SHIPPED_DIR / "contract.json").read_text())["training"]["curriculum"]
     opened = sum(r["max_vx_mps"] >= 0.6 - 1e-9 and r["max_wz_radps"] >= 0.4 - 1e-9 for r in reach)
     assert (opened, len(reach)) == stated
+
+
+def test_readme_space10_table_is_the_shipped_policys_evaluation():
+    """The README's space:10 table (ours against the published) is what bench_tracking makes of the
+    committed evaluation of exactly the shipped policy."""
+    import hashlib
+
+    from curate.tracking import markdown, read_reference, tracking_table
+
+    root = Path(__file__).resolve().parents[1]
+    data = root / "docs" / "data" / "space10_shipped"
+    summary = json.loads((data / "summary.json").read_text())
+    shipped = hashlib.sha256((root / "learn" / "data" / "policy.onnx").read_bytes()).hexdigest()
+    assert summary["policy"]["sha256"] == shipped, "docs/data/space10_shipped is not the shipped policy's"
+    assert summary["designs"] == 10 and summary["settings"]["vx_cells"] == [-4, 4]
+    table = markdown(tracking_table(data, read_reference(root / "tests" / "data" / "published_space10.csv")))
+    assert table in (root / "README.md").read_text()
