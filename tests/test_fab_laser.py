@@ -1,14 +1,12 @@
 """Laser profile, engraved labels and grain arrows, reproducible bytes."""
 
-import numpy as np
 import pytest
 import shapely
-from shapely.geometry import LineString, Polygon
+from shapely.geometry import LineString
 
 from fab_helpers import kept_from_dxf, known_layout, known_leg, known_outputs, layer_kerf_m
 from fabrication.files import dxf_loops, dxf_strokes, read_dxf
 from fabrication.laser import DEFAULT_PROFILE, load_profile
-from laminate.errors import InputError
 
 
 def test_shipped_profile_covers_every_layer_and_names_the_dxf_layers():

@@ -10,7 +10,6 @@ from shapely import affinity
 from shapely.geometry import LineString, Polygon
 
 from fab_helpers import invert, kept_from_dxf, known_leg, known_outputs, known_parts, layer_kerf_m, op_loops
-from fabrication.files import dxf_loops
 
 TOL = 0.05e-3
 

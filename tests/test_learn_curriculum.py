@@ -202,3 +202,16 @@ def test_frontier_weight_reaches_the_trainer_and_bad_values_are_refused(tmp_path
     t = Trainer(cfg, tmp_path, console=None, tensorboard=False)
     assert t.curriculum.frontier_weight == 2.5 and "curriculum_frontier_weight" in RESUME_TUNABLE
     t.close()
+
+
+def test_a_resumed_curriculum_keeps_its_saved_labels():
+    """The delegates of a run come from its checkpoint, whatever k-means would give today (the
+    clustering library may group the designs differently from the code that started the run)."""
+    pts = np.random.default_rng(4).uniform(-1, 1, (12, 5))
+    cur = GridCurriculum(pts, num_delegates=3, seed=0)
+    state = cur.state_dict()
+    state["labels"] = (state["labels"] + 1) % 3  # as another clustering would have labelled them
+    again = GridCurriculum(pts, num_delegates=3, seed=0)
+    again.load_state_dict(state)
+    np.testing.assert_array_equal(again.labels, state["labels"])
+    assert not np.array_equal(again.labels, cur.labels)
