@@ -26,8 +26,9 @@ where that cannot lay a leg out, a box approximation:
   input       knee joint "<leg>_knee" (actuated), range [0, input_range]. Input link a-f.
   crank       hinge "<leg>_series" on the knee axis, stiffness = leg.series_spring_stiffness
               (springref 0); link a-b and the series spring's tail a-j (screwed to the crank).
-  coupler     hinge "<leg>_coupler" at b; links b-c and b-e, foot sphere "<leg>_foot" whose
-              lowest point is e (site "<leg>_foot_site" is e itself).
+  coupler     hinge "<leg>_coupler" at b; links b-c and b-e, foot "<leg>_foot": the strip's last
+              foot_length_m, a box as wide and thick as the strip with its end face centred on e
+              (or a sphere whose lowest point is e; site "<leg>_foot_site" is e itself).
   rocker      hinge "<leg>_rocker" at d, with end stops where the four-bar's transmission
               angle falls to RobotConfig.stop_transmission_deg (the series spring lets the
               crank pass the knee's range; the stops keep it off the dead points); closed to
@@ -119,7 +120,9 @@ class RobotConfig:
     solref_timeconst_s: float = 0.004  # contacts, joint friction and limits, equalities
     solref_dampratio: float = 1.0
     equality_solimp: tuple = (0.999, 0.9999, 0.001)  # stiff loops (connect residual < 0.5 mm)
-    foot_radius_m: float = 0.005
+    foot: str = "box"  # "box": the coupler strip's own end, as cut; "sphere": a ball (the older model)
+    foot_length_m: float = 0.005  # box foot: how much of the strip's end, back from e, is the foot geom
+    foot_radius_m: float = 0.005  # sphere foot only
     hip_ctrl_range_rad: float = math.pi  # servo position range about its centre
     knee_ctrl_margin_rad: float = 0.5  # desired knee angles allowed beyond [0, input_range]
     # The laminate's passive hinges. Undamped and frictionless, the series spring and the light
@@ -145,7 +148,9 @@ class RobotConfig:
             raise InputError(f"config terrain: expected TerrainConfig, got {type(self.terrain).__name__}")
         if self.integrator not in ("implicitfast", "implicit", "euler", "rk4"):
             raise InputError(f"config integrator: unknown {self.integrator!r}")
-        for name in ("timestep_s", "solref_timeconst_s", "solref_dampratio", "foot_radius_m"):
+        if self.foot not in ("box", "sphere"):
+            raise InputError(f"config foot: must be 'box' or 'sphere', got {self.foot!r}")
+        for name in ("timestep_s", "solref_timeconst_s", "solref_dampratio", "foot_radius_m", "foot_length_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InputError(f"config {name}: must be a number > 0, got {v!r}")
@@ -569,12 +574,24 @@ def _add_leg(spec: mujoco.MjSpec, body, name: str, leg: Leg, config: RobotConfig
     hinge(coupler, f"{name}_coupler", damping=config.pin_damping_nms, armature=config.passive_armature_kgm2,
           frictionloss=config.pin_friction_nm)
     link_geom(coupler, "b", "c", v("b"))
-    # The strip stops short of e; the foot (sphere, its lowest point at e when the foot path is
-    # vertical) takes every floor contact there.
-    link_geom(coupler, "b", "e", v("b"), trim=2.0 * config.foot_radius_m)
-    foot_centre = v("e") - v("b") + np.array([0.0, 0.0, config.foot_radius_m])
-    collide(coupler.add_geom(name=foot_name(name), type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=foot_centre.tolist(),
-                             size=[config.foot_radius_m, 0, 0], mass=0.0, rgba=[0.9, 0.3, 0.2, 1.0]))
+    # The foot takes every floor contact at e. Box (default): the last foot_length_m of the b-e strip
+    # itself, as wide as the laminate (w) and as thick as the link geom (rigid_t), its end face centred
+    # on e. Sphere: a ball whose lowest point is e when the foot path is vertical.
+    if config.foot == "box":
+        link_geom(coupler, "b", "e", v("b"), trim=config.foot_length_m)
+        d_be = v("e") - v("b")
+        u_be = d_be / max(float(np.linalg.norm(d_be)), 1e-12)
+        _, q_be, _ = _link_box(np.zeros(3), d_be, rigid_t, w)
+        foot = coupler.add_geom(name=foot_name(name), type=mujoco.mjtGeom.mjGEOM_BOX,
+                                pos=(d_be - u_be * config.foot_length_m / 2).tolist(), quat=q_be,
+                                size=[config.foot_length_m / 2, w / 2, rigid_t / 2], mass=0.0,
+                                rgba=[0.9, 0.3, 0.2, 1.0])
+    else:
+        link_geom(coupler, "b", "e", v("b"), trim=2.0 * config.foot_radius_m)
+        foot_centre = v("e") - v("b") + np.array([0.0, 0.0, config.foot_radius_m])
+        foot = coupler.add_geom(name=foot_name(name), type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=foot_centre.tolist(),
+                                size=[config.foot_radius_m, 0, 0], mass=0.0, rgba=[0.9, 0.3, 0.2, 1.0])
+    collide(foot)
     coupler.add_site(name=f"{name}_foot_site", pos=(v("e") - v("b")).tolist(), size=[0.002, 0, 0])
     set_inertia(coupler, "coupler", v("b"))
 
