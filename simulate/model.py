@@ -21,7 +21,8 @@ Bodies of one leg (prefix fl_, fr_, rl_, rr_); part masses and inertias come fro
 laminate.mass.leg_mass_properties (the real cut outlines; `mass_source(model)` says so) or,
 where that cannot lay a leg out, a box approximation:
   femur       hip joint "<leg>_hip" (actuated, unlimited). Femur plate and knee servo
-              (both outboard of the laminate: the servo sits flush on the plate), ground
+              (both inboard of the laminate, toward the body: the plate is bolted to the hip
+              servo's horn, the knee servo sits flush on the plate), ground
               link a-d and the parallel spring's base a-h.
   input       knee joint "<leg>_knee" (actuated), range [0, input_range]. Input link a-f.
   crank       hinge "<leg>_series" on the knee axis, stiffness = leg.series_spring_stiffness
@@ -91,8 +92,8 @@ HIP_POSITIONS = {"fl": (0.065, 0.0425, 0.0), "fr": (0.065, -0.0425, 0.0),
 KNEE_SERVO_SIZE = (0.034, 0.023, 0.020)  # along the femur, along the axis, across
 KNEE_SERVO_MASS_KG = 0.0345
 KNEE_SERVO_OFFSET_M = 0.0075  # servo centre from the knee axis, toward the hip
-KNEE_SERVO_LATERAL_M = 0.028  # outboard of the leg's mid-plane (assumption: see README_contract)
-FEMUR_PLATE_LATERAL_M = 0.01565  # outboard too: the knee servo sits flush on the plate
+KNEE_SERVO_LATERAL_M = 0.028  # inboard of the leg's mid-plane (docs/robot-and-simulation.md: why)
+FEMUR_PLATE_LATERAL_M = 0.01565  # inboard too: bolted to the hip horn, the knee servo flush on it
 FEMUR_PLATE_WIDTH_M = 0.016
 STAND_HEIGHT_M = 0.4  # body height with RobotConfig(fixed_body=True)
 PHANTOM_MASS_KG = 1e-6  # inert parallel-spring links of legs without one
@@ -225,7 +226,7 @@ def _box_leg_parts(leg: Leg) -> dict:
 
     Strips stand edge-on (15 mm wide laterally, their thickness in the sagittal plane): rigid
     links laminate + stiffener, spring links the laminate only, as long as the pivot distance
-    plus one thickness; the femur plate lies flat, 16 mm x 1.7 mm, outboard at 15.65 mm.
+    plus one thickness; the femur plate lies flat, 16 mm x 1.7 mm, 15.65 mm to the servo side.
     """
     c = leg.constants
     w = c.spring_width_m
@@ -262,7 +263,7 @@ _MASS_CACHE_SIZE = 1024
 
 
 def leg_mass_parts(leg: Leg) -> tuple[dict, str]:
-    """({part name: Part in the leg frame, z lateral from the mid-plane, outboard +}, source).
+    """({part name: Part in the leg frame, z lateral from the mid-plane, + toward the servos}, source).
 
     Source "laminate.mass": the real cut outlines (laminate.mass.leg_mass_properties). Where
     that module is missing or cannot make the parts of this leg, source "box": `_box_leg_parts`.
@@ -317,21 +318,21 @@ class _LegGeometry:
 
     pts: dict  # name -> (3,)
     real_parallel: bool
-    outboard: float  # +1 / -1: femur-local y of the outboard side
+    side: float  # +1 / -1: femur-local y of the side the femur plate and servos are on (inboard)
 
     def v(self, name: str) -> np.ndarray:
         return self.pts[name]
 
     def to_local(self, p_leg3: np.ndarray, hip: np.ndarray) -> np.ndarray:
-        """Leg frame (x, y, z lateral outboard) -> femur-local (x - o_x, outboard * z, y - o_y)."""
-        return np.array([p_leg3[0] - hip[0], self.outboard * p_leg3[2], p_leg3[1] - hip[1]])
+        """Leg frame (x, y, z lateral toward the servos) -> femur-local (x - o_x, side * z, y - o_y)."""
+        return np.array([p_leg3[0] - hip[0], self.side * p_leg3[2], p_leg3[1] - hip[1]])
 
     def inertia_to_local(self, inertia: np.ndarray) -> np.ndarray:
-        P = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, self.outboard], [0.0, 1.0, 0.0]])
+        P = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, self.side], [0.0, 1.0, 0.0]])
         return P @ inertia @ P.T
 
 
-def _leg_geometry(leg: Leg, outboard: float) -> _LegGeometry:
+def _leg_geometry(leg: Leg, side: float) -> _LegGeometry:
     o = np.asarray(leg.hip)
     pts = {n: np.array([p[0][0] - o[0], 0.0, p[0][1] - o[1]]) for n, p in leg.points.items()}
     pts["o"] = np.zeros(3)
@@ -340,7 +341,7 @@ def _leg_geometry(leg: Leg, outboard: float) -> _LegGeometry:
         a, f = pts["a"], pts["f"]
         pts["h"] = a.copy()
         pts["g"] = a + _rot_y(-math.radians(60.0)) @ (f - a)
-    return _LegGeometry(pts=pts, real_parallel=leg.has_parallel_spring, outboard=outboard)
+    return _LegGeometry(pts=pts, real_parallel=leg.has_parallel_spring, side=side)
 
 
 def _link_box(p0: np.ndarray, p1: np.ndarray, inplane: float, lateral: float, trim_end: float = 0.0):
@@ -476,7 +477,8 @@ def _add_leg(spec: mujoco.MjSpec, body, name: str, leg: Leg, config: RobotConfig
     hip_y = HIP_POSITIONS[name][1]
     # Femur-local y of the side away from the body (front femur frames are turned 180 deg).
     outboard = math.copysign(1.0, hip_y) * (-1.0 if front else 1.0)
-    geo = _leg_geometry(leg, outboard)
+    side = -outboard  # femur plate, knee servo and printed parts: inboard, toward the body
+    geo = _leg_geometry(leg, side)
     v = geo.v
     quat = [0.0, 0.0, 0.0, 1.0] if front else [1.0, 0.0, 0.0, 0.0]
     bit = LEG_BIT[name]
@@ -493,10 +495,10 @@ def _add_leg(spec: mujoco.MjSpec, body, name: str, leg: Leg, config: RobotConfig
     for pname, p in parts.items():
         by_body[PART_BODY[pname]].append(
             Part(pname, p.mass_kg, geo.to_local(p.com, hip), geo.inertia_to_local(p.inertia)))
-    # Knee servo, carried by the femur: centre 7.5 mm from the knee toward the hip, outboard.
+    # Knee servo, carried by the femur: centre 7.5 mm from the knee toward the hip, inboard.
     a = v("a")
     knee_dir = -a / max(float(np.linalg.norm(a)), 1e-9)
-    servo_centre = a + knee_dir * KNEE_SERVO_OFFSET_M + np.array([0.0, outboard * KNEE_SERVO_LATERAL_M, 0.0])
+    servo_centre = a + knee_dir * KNEE_SERVO_OFFSET_M + np.array([0.0, side * KNEE_SERVO_LATERAL_M, 0.0])
     servo_angle = -math.atan2(knee_dir[2], knee_dir[0])
     by_body["femur"].append(Part("knee_servo", KNEE_SERVO_MASS_KG, servo_centre,
                                  _box_inertia(KNEE_SERVO_MASS_KG, KNEE_SERVO_SIZE, _rot_y(servo_angle))))
@@ -536,14 +538,14 @@ def _add_leg(spec: mujoco.MjSpec, body, name: str, leg: Leg, config: RobotConfig
         j.solref_friction = solref
         return j
 
-    # Femur: origin at the hip o. Femur plate and knee servo outboard of the laminate.
+    # Femur: origin at the hip o. Femur plate and knee servo inboard of the laminate.
     o = np.zeros(3)
     femur = body.add_body(name=f"{name}_femur", pos=list(HIP_POSITIONS[name]), quat=quat)
     hinge(femur, f"{name}_hip", damping=servo.damping_nms_per_rad, armature=servo.armature_kgm2,
           frictionloss=servo.frictionloss_nm, limited=mujoco.mjtLimited.mjLIMITED_FALSE)
     centre, q, half = _link_box(a, o, FEMUR_PLATE_WIDTH_M, plate_t)
     half = [half[0], plate_t / 2, FEMUR_PLATE_WIDTH_M / 2]
-    centre = centre + np.array([0.0, outboard * FEMUR_PLATE_LATERAL_M, 0.0])
+    centre = centre + np.array([0.0, side * FEMUR_PLATE_LATERAL_M, 0.0])
     collide(femur.add_geom(name=f"{name}_femur_plate", type=mujoco.mjtGeom.mjGEOM_BOX, pos=centre.tolist(),
                            quat=q, size=half, mass=0.0, rgba=[0.3, 0.5, 0.3, 1.0]))
     collide(femur.add_geom(name=f"{name}_knee_servo", type=mujoco.mjtGeom.mjGEOM_BOX, pos=servo_centre.tolist(),

@@ -135,10 +135,13 @@ def test_front_legs_are_rear_legs_turned(models):
     np.testing.assert_allclose(knees["fr"][:2], -knees["rl"][:2], atol=1e-9)
     np.testing.assert_allclose(knees["fl"][:2], -knees["rr"][:2], atol=1e-9)
     np.testing.assert_allclose(knees["fl"][2], knees["rr"][2], atol=1e-9)
-    # Knee servos hang outboard of the laminate.
+    # Knee servos and femur plates sit inboard of the laminate, toward the body: servo centres
+    # 14.5 mm from the robot's xz plane (hip 42.5 mm less 28 mm).
     for n in LEG_NAMES:
         g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{n}_knee_servo")
-        assert abs(d.geom_xpos[g][1]) > abs(HIP_POSITIONS[n][1]) + 0.02
+        assert abs(d.geom_xpos[g][1]) == pytest.approx(abs(HIP_POSITIONS[n][1]) - 0.028, abs=1e-9)
+        p = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{n}_femur_plate")
+        assert abs(d.geom_xpos[p][1]) == pytest.approx(abs(HIP_POSITIONS[n][1]) - 0.01565, abs=1e-9)
 
 
 def test_knee_sign_and_range(models):
