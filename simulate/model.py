@@ -17,9 +17,10 @@ joint turns about femur-local -y, so a positive angle is counter-clockwise in th
   hip  q > 0  swings the foot toward leg-frame +x: forward for rear legs, backward for front.
 The model's reference pose (qpos0) is keyframe 0 of the leg model (knee input 0, extended).
 
-Bodies of one leg (prefix fl_, fr_, rl_, rr_); part masses and inertias come from
-laminate.mass.leg_mass_properties (the real cut outlines; `mass_source(model)` says so) or,
-where that cannot lay a leg out, a box approximation:
+Bodies of one leg (prefix fl_, fr_, rl_, rr_); part masses and inertias come from the real cut
+outlines (laminate.parts, laminate.mass) plus the printed parts, screws and foot tape
+(simulate.leg_hardware), or, for a leg laminate.parts refuses, a box approximation
+(`mass_source(model)` says which):
   femur       hip joint "<leg>_hip" (actuated, unlimited). Femur plate and knee servo
               (both inboard of the laminate, toward the body: the plate is bolted to the hip
               servo's horn, the knee servo sits flush on the plate), ground
@@ -61,6 +62,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields, replace
+from functools import lru_cache
 from typing import Sequence
 
 import mujoco
@@ -69,6 +71,7 @@ import numpy as np
 from laminate.errors import InputError
 from laminate.leg import Leg
 
+from .leg_hardware import HARDWARE_LINK
 from .layout import (BODY_NAME, FLOOR_NAME, IMU_SITE, JOINT_NAMES, LEG_NAMES, ROOT_JOINT, foot_name,
                      sensor_names)
 from .servo import SERVO_NOMINAL, ServoParams
@@ -219,6 +222,8 @@ def combine(parts: Sequence[Part]) -> tuple[float, np.ndarray, np.ndarray]:
 PART_BODY = {"femur": "femur", "a-d": "femur", "a-h": "femur", "a-f": "input", "a-j": "crank",
              "a-b": "crank", "b-c": "coupler", "b-e": "coupler", "c-e": "coupler", "c-d": "rocker",
              "f-g": "ps_coupler", "g-h": "ps_link"}
+# ...and each part simulate.leg_hardware adds (printed parts, screws, tape), by the link it is fixed to.
+PART_BODY.update({name: PART_BODY[link] for name, link in HARDWARE_LINK.items()})
 
 
 def _box_leg_parts(leg: Leg) -> dict:
@@ -265,10 +270,13 @@ _MASS_CACHE_SIZE = 1024
 def leg_mass_parts(leg: Leg) -> tuple[dict, str]:
     """({part name: Part in the leg frame, z lateral from the mid-plane, + toward the servos}, source).
 
-    Source "laminate.mass": the real cut outlines (laminate.mass.leg_mass_properties). Where
-    that module is missing or cannot make the parts of this leg, source "box": `_box_leg_parts`.
-    The knee servo is not a leg part; `_add_leg` adds it (docs/robot-and-simulation.md). Cached per
-    (design, shape, constants): the outlines take ~0.3 s per leg.
+    Source "laminate.mass": the real cut outlines (laminate.parts laid out, laminate.mass.combine per
+    link) plus the printed parts of this leg, its screws and the foot tape (simulate.leg_hardware).
+    Source "box": laminate.parts refuses to lay this leg out (InputError, e.g. a series spring longer
+    than its crank: nothing to screw its tail onto), so the strips are `_box_leg_parts` and the
+    hardware `_box_hardware` (a cut leg's, moved to this leg's joints). The knee servo is not a leg
+    part; `_add_leg` adds it (docs/robot-and-simulation.md). Cached per (design, shape, constants):
+    the outlines and solids take ~0.5 s per leg.
     """
     key = (leg.design, leg.shape, leg.constants)
     hit = _MASS_CACHE.get(key)
@@ -279,23 +287,62 @@ def leg_mass_parts(leg: Leg) -> tuple[dict, str]:
     return hit
 
 
+def _part_from(name: str, p, mid: float) -> Part:
+    return Part(name, float(p.mass_kg), np.array(p.com_m, dtype=float) - np.array([0.0, 0.0, mid]),
+                np.array(p.inertia_kg_m2, dtype=float))
+
+
 def _leg_mass_parts_uncached(leg: Leg) -> tuple[dict, str]:
+    from laminate import mass as lam_mass
+    from laminate.parts import PartsConfig, leg_parts
+
+    from .leg_hardware import hardware_mass_properties
+
     try:
-        from laminate import mass as lam_mass
-        props = lam_mass.leg_mass_properties(leg)
-        mid = float(getattr(lam_mass, "LAMINATE_MID_PLANE_Z_M", leg.constants.spring_width_m / 2))
-        out = {}
-        for name, p in props.items():
-            if name not in PART_BODY:
-                raise KeyError(name)
-            com = np.array(p.com_m, dtype=float) - np.array([0.0, 0.0, mid])
-            out[name] = Part(name, float(p.mass_kg), com, np.array(p.inertia_kg_m2, dtype=float))
-        if "femur" not in out or sum(p.mass_kg for p in out.values()) <= 0:
-            raise KeyError("femur")
-        return out, "laminate.mass"
-    except (ImportError, AttributeError, KeyError, TypeError, ValueError):
-        # ValueError covers InputError: laminate.mass cannot lay out this leg's parts.
-        return _box_leg_parts(leg), "box"
+        lp = leg_parts(leg, None, PartsConfig())
+    except InputError:
+        # The cut file refuses this leg (it says why to `legs fab`); simulate it from boxes.
+        return {**_box_leg_parts(leg), **_box_hardware(leg)}, "box"
+    mid = lam_mass.LAMINATE_MID_PLANE_Z_M
+    out = {name: _part_from(name, lam_mass.combine(slabs), mid) for name, slabs in lp.bodies().items()}
+    unknown = sorted(set(out) - set(PART_BODY))
+    if unknown or "femur" not in out:
+        raise InputError(f"leg {leg.design.as_dict()}: laminate.parts gave bodies {sorted(out)}; "
+                         f"the model knows {sorted(PART_BODY)}")
+    out.update({name: _part_from(name, p, mid) for name, p in hardware_mass_properties(lp).items()})
+    return out, "laminate.mass"
+
+
+@lru_cache(maxsize=1)
+def _reference_hardware() -> tuple:
+    """(leg, its hardware parts) of the first paper-space leg that can be cut: `_box_hardware`'s source."""
+    from laminate.design import paper_design_space
+    from laminate.leg import evaluate
+
+    for rec in paper_design_space():
+        leg = evaluate(rec.design, rec.shape)
+        parts, source = leg_mass_parts(leg)
+        if source == "laminate.mass":
+            return leg, {k: v for k, v in parts.items() if k in HARDWARE_ANCHOR}
+    raise InputError("no leg of the paper's design space can be cut")
+
+
+# Where `_box_hardware` moves each of the reference leg's parts: the joint it sits next to.
+HARDWARE_ANCHOR = {"hip_adapter": "o", "knee_bracket": "a", "knee_horn_adapter": "a", "foot_cap": "e",
+                   "screws_femur": "a", "screws_input": "a", "screws_crank": "b", "screws_coupler": "e",
+                   "foot_tape": "e"}
+
+
+def _box_hardware(leg: Leg) -> dict:
+    """The printed parts, screws and tape of a leg that cannot be cut: a cut reference leg's, each
+    moved by the offset between the two legs' joint it sits next to (HARDWARE_ANCHOR)."""
+    ref, parts = _reference_hardware()
+
+    def joint(lg, n):
+        return np.append(np.asarray(lg.hip if n == "o" else lg.points[n][0], dtype=float), 0.0)
+
+    return {k: Part(k, p.mass_kg, p.com + joint(leg, HARDWARE_ANCHOR[k]) - joint(ref, HARDWARE_ANCHOR[k]), p.inertia)
+            for k, p in parts.items()}
 
 
 def link_mass_table(leg: Leg) -> dict:

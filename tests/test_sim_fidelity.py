@@ -154,11 +154,14 @@ def test_knee_sweep_foot_path_matches_kinematics(case):
 
 def test_total_mass_is_sum_of_parts():
     from laminate.mass import leg_mass_properties
+    from laminate.parts import leg_parts as cut
+    from simulate.leg_hardware import hardware_mass_properties
 
     for case in (WITH_PARALLEL, NO_PARALLEL):
         leg = _leg(case)
         model = compile_robot(leg)
-        leg_parts = sum(p.mass_kg for p in leg_mass_properties(leg).values())
+        leg_parts = sum(p.mass_kg for p in leg_mass_properties(leg).values()) + sum(
+            p.mass_kg for p in hardware_mass_properties(cut(leg)).values())
         parts = sum(p[3] for p in BODY_PARTS) + 4 * (KNEE_SERVO_MASS_KG + leg_parts)
         assert abs(total_mass_kg(model) / parts - 1) < 0.01
         assert 0.4 < total_mass_kg(model) < 0.55  # docs/robot-and-simulation.md: ~0.45 to 0.5 kg with legs

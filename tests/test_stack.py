@@ -110,8 +110,9 @@ def test_hinge_gaps_and_the_mujoco_model_follow_the_stack():
     assert source == "laminate.mass"
     from laminate.mass import leg_mass_properties
 
-    assert sum(p.mass_kg for p in parts.values()) == pytest.approx(
-        sum(p.mass_kg for p in leg_mass_properties(inch_leg).values()))
+    laminate_parts = leg_mass_properties(inch_leg)
+    assert sum(p.mass_kg for k, p in parts.items() if k in laminate_parts) == pytest.approx(
+        sum(p.mass_kg for p in laminate_parts.values()))
     box_paper, box_inch = _box_leg_parts(known_leg()), _box_leg_parts(inch_leg)
     assert box_inch["femur"].mass_kg / box_paper["femur"].mass_kg == pytest.approx(0.063 * INCH_M / 1.7e-3)
 
