@@ -137,7 +137,9 @@ class RobotConfig:
     series_damping_s: float = 0.0  # series flexure damping = this x its stiffness
     parallel_damping_nms: float = 0.0
     pin_damping_nms: float = 0.0  # coupler, rocker, ps_coupler hinges
-    pin_friction_nm: float = 5e-3  # series, coupler and rocker hinges (the servo's is 22 mN·m)
+    # series, coupler and rocker hinges (the servo's is 22 mN·m); costs ~27 mJ per stride walking, and
+    # nothing cheaper keeps the loops closed (docs/robot-and-simulation.md, bench_pin_friction.py)
+    pin_friction_nm: float = 5e-3
     passive_armature_kgm2: float = 2e-6  # passive hinges; 0.4 % of the servo's reflected inertia
     stop_transmission_deg: float = 25.0  # rocker end stops, before the four-bar's dead points
     fixed_body: bool = False  # test stand: no free joint, body fixed STAND_HEIGHT_M up, feet in the air
