@@ -590,6 +590,10 @@ def _add_leg(spec: mujoco.MjSpec, body, name: str, leg: Leg, config: RobotConfig
     # Femur: origin at the hip o. Femur plate and knee servo inboard of the laminate.
     o = np.zeros(3)
     femur = body.add_body(name=f"{name}_femur", pos=list(HIP_POSITIONS[name]), quat=quat)
+    # The femur never collides with the body it hangs from (the knee servo sits beside the hip servo;
+    # their boxes overlap for short femurs). MuJoCo's parent filter does this for a free body; the
+    # explicit exclude keeps it so on the test stand, whose body is welded to the world.
+    spec.add_exclude(bodyname1=BODY_NAME, bodyname2=f"{name}_femur")
     hinge(femur, f"{name}_hip", damping=servo.damping_nms_per_rad, armature=servo.armature_kgm2,
           frictionloss=servo.frictionloss_nm, limited=mujoco.mjtLimited.mjLIMITED_FALSE)
     centre, q, half = _link_box(a, o, FEMUR_PLATE_WIDTH_M, plate_t)
