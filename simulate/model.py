@@ -348,7 +348,7 @@ def _box_hardware(leg: Leg) -> dict:
 
 
 def link_mass_table(leg: Leg) -> dict:
-    """Mass (kg) of every leg part by name (no knee servo)."""
+    """Mass (kg) of every leg part by name: laminate links, printed parts, screws, foot tape (no knee servo)."""
     return {k: p.mass_kg for k, p in leg_mass_parts(leg)[0].items()}
 
 
