@@ -105,7 +105,7 @@ def test_contract_runner_reproduces_env_observations(tmp_path, latency_s):
                                   torch_threads=1), tmp_path / "run", env=env, console=None, tensorboard=False)
     env.command_sampler = _FixedCommand()  # after the trainer, which makes its curriculum the sampler
     with torch.no_grad():  # a policy whose actions are far from zero, so the action path is exercised
-        trainer.policy.actor[-1].weight.mul_(40.0)
+        trainer.policy.actor[-1].weight.mul_(20.0)
     trainer.save()
     export_checkpoint(tmp_path / "run", tmp_path / "policy")
     policy = ExportedPolicy(tmp_path / "policy")
@@ -128,7 +128,9 @@ def test_contract_runner_reproduces_env_observations(tmp_path, latency_s):
     assert moved > 0.3
     # Same physics up to the solver's warm start (mujoco.rollout vs mj_step): differences of a few
     # 0.01 while the legs snap to their first targets, ~1e-3 once settled. A wrong offset, scale, sign
-    # or order in the contract would leave errors of 0.1 or more.
+    # or order in the contract would leave errors of 0.1 or more. (The policy's actions are scaled
+    # x20: at x40 the box feet's edges land a moment apart in the two simulations and the roll rates
+    # part by a few 0.01 for a while, which says nothing about the contract.)
     assert max(obs_diff) < 0.1 and max(act_diff) < 0.05, (max(obs_diff), max(act_diff))
     assert max(obs_diff[-20:]) < 0.01 and max(act_diff[-20:]) < 0.005, (obs_diff[-20:], act_diff[-20:])
 
