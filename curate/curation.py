@@ -97,7 +97,7 @@ def solved_leg(design_values, known: tuple = ()) -> tuple[object, str]:
     design = Design(*design_values)
     rec = find_record(known, design.as_array()) if known else None
     if rec is not None and rec.shape is not None:
-        return evaluate(design, rec.shape), "shape of the evaluated designs file"
+        return evaluate(design, rec.shape), "the shape the evaluation simulated (from the evaluated designs file)"
     res = solve_leg(design)
     return res.leg, res.report
 
@@ -174,11 +174,13 @@ def _per_vx_sim(cells) -> dict:
     s = np.array([c.score for c in cells], dtype=float)
     cot = np.array([c.cot for c in cells], dtype=float)
     grid = (np.abs(i) <= PROTOCOL_VX_CELLS) & (np.abs(j) <= PROTOCOL_WZ_CELLS)
-    out = {"vx": [], "reward": [], "cot": [], "n": []}
+    feasible = np.array([c.feasible for c in cells], dtype=bool)
+    out = {"vx": [], "reward": [], "cot": [], "n": [], "feasible": []}
     for k in np.unique(i[grid]):
         m = grid & (i == k)
         c = cot[m][np.isfinite(cot[m])]
         out["vx"].append(0.2 * float(k))
+        out["feasible"].append(int((m & feasible).sum()))
         out["reward"].append(float(np.nanmean(s[m])) if np.isfinite(s[m]).any() else math.nan)
         out["cot"].append(float(c.mean()) if c.size and k != 0 else math.nan)
         out["n"].append(int(m.sum()))
@@ -204,27 +206,31 @@ def _per_vx_real(rows: list[dict], design) -> dict | None:
 
 
 def per_vx_curves(cells_by_design: dict, sel: dict, real: list[dict] | None) -> list[dict]:
+    """Fig. 9's curves: one per standout design and source; standouts of one design share a curve whose
+    `names` lists them all and whose label says so ('d_vx = d_wz')."""
+    from .figures import group_label, pick_groups
+
+    chosen = {name: tuple(sel[name]["design"]) for name in STANDOUTS if sel.get(name) is not None}
     curves = []
-    for name in STANDOUTS:
-        entry = sel.get(name)
-        if entry is None:
-            continue
-        key = tuple(entry["design"])
-        label = f"d_{name}"
-        curves.append({"name": name, "label": label, "source": "sim", **_per_vx_sim(list(cells_by_design[key].values()))})
+    for names, key in pick_groups(chosen):
+        label = group_label(names)
+        base = {"name": names[0], "names": list(names), "label": label}
+        curves.append({**base, "source": "sim", **_per_vx_sim(list(cells_by_design[key].values()))})
         r = _per_vx_real(real, key) if real else None
         if r is not None:
-            curves.append({"name": name, "label": label, "source": "real", **r})
+            curves.append({**base, "source": "real", **r})
     return curves
 
 
 def write_per_vx(path: Path, curves: list[dict]) -> Path:
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
-    w.writerow(["name", "source", "vx_cmd_mps", "velocity_reward", "cot", "cells_or_trials"])
+    w.writerow(["name", "source", "vx_cmd_mps", "velocity_reward", "cot", "cells_or_trials", "feasible_cells"])
     for cv in curves:
-        for v, r, c, n in zip(cv["vx"], cv["reward"], cv["cot"], cv["n"]):
-            w.writerow([cv["name"], cv["source"], repr(round(v, 6)), repr(r), repr(c), n])
+        feasible = cv.get("feasible") or [""] * len(cv["vx"])
+        for name in cv.get("names", [cv["name"]]):
+            for v, r, c, n, f in zip(cv["vx"], cv["reward"], cv["cot"], cv["n"], feasible):
+                w.writerow([name, cv["source"], repr(round(v, 6)), repr(r), repr(c), n, f])
     return atomic_write(path, out.getvalue())
 
 
@@ -271,9 +277,7 @@ def step_figures(out: Path, cells, real: list[dict] | None = None, progress=None
     rows = [int(pool[k]) if k >= 0 else k for k in
             fig6_designs(table.designs[pool], [int(np.flatnonzero(pool == s)[0]) for s in standouts.values()
                                                if s in pool])]
-    names_at = {}
-    for n, k in standouts.items():
-        names_at.setdefault(k, n)
+    names_at = {k: names for names, k in figures.pick_groups(standouts)}
     panels = []
     for k in rows:
         key = tuple(float(x) for x in table.designs[k])
@@ -281,15 +285,17 @@ def step_figures(out: Path, cells, real: list[dict] | None = None, progress=None
         for c in groups[key].values():
             state = "kept" if (key, c.cell) in kept else "dropped" if c.feasible else "infeasible"
             cells_k.append((c.vx_cell, c.wz_cell, c.score, c.cot, state))
-        name = names_at.get(k, "other")
-        label = figures.ROLE_TITLES.get(name, f"design {k + 1}: m_vx {table.column('m_vx')[k]:.1f}")
-        panels.append({"name": name, "design": key, "label": label, "cells": cells_k})
+        names = names_at.get(k, ("other",))
+        label = (figures.group_title(names) if k in names_at
+                 else f"metrics.csv row {k}: m_vx {table.column('m_vx')[k]:.1f} m/s")
+        panels.append({"name": names[0], "design": key, "label": label, "cells": cells_k})
     jobs.append(("command_space", (panels,), fig_dir / "fig6_command_space", FORMATS))
     # Fig. 7
     tops = {m: top_set(table.column(m), STANDOUTS[n][1]).tolist() for n, (m, _, _) in STANDOUTS.items()}
     jobs.append(("metric_trends", (table.columns, t["bins"], tops, standouts), fig_dir / "fig7_trends", FORMATS))
     # Fig. 8: the standouts' legs side by side, then every selected leg on its own card
-    shapes = [(n, figures.ROLE_TITLES[n], legs[n][0]) for n in STANDOUTS if n in legs]
+    shapes = [(names[0], figures.group_title(names), legs[names[0]][0])
+              for names, _ in figures.pick_groups({n: tuple(flat[n]["design"]) for n in STANDOUTS if n in legs})]
     if shapes:
         jobs.append(("leg_shapes", (shapes,), fig_dir / "fig8_standout_legs", FORMATS))
     for name, (leg, _) in legs.items():

@@ -22,6 +22,7 @@ NICHE_COLOURS = {"shortest_leg": "#7f3f98", "longest_travel": "#b8860b", "stiffe
                  "stiffest_series": "#8c564b"}
 OTHER_COLOUR = "#17a2b8"  # user selections and unnamed designs
 ROLE_TITLES = {"vx": "d_vx: fast running", "wz": "d_wz: fast turning", "cot": "d_COT: low COT"}
+PICK_NAMES = {"vx": "d_vx", "wz": "d_wz", "cot": "d_COT"}
 R_TH = 2 * math.exp(-25 * (0.1 ** 2 + 0.1 ** 2))  # feasibility threshold of a cell's velocity reward
 
 
@@ -29,6 +30,46 @@ def colour(name: str) -> str:
     if name == "other":
         return "#444444"
     return ROLE_COLOURS.get(name, NICHE_COLOURS.get(name, OTHER_COLOUR))
+
+
+def pick_name(name: str) -> str:
+    """How a pick is named on figures and cards: d_vx, d_wz, d_COT, 'stiffest parallel', or a user's name."""
+    return PICK_NAMES.get(name, name.replace("_", " "))
+
+
+def pick_groups(chosen: dict) -> list[tuple[tuple[str, ...], object]]:
+    """Picks that are one design, merged: [(names, key)] in first-seen order, `chosen` being name -> key
+    (a row index or a design tuple). Two picks of one design get one marker, one line, one label."""
+    groups: dict = {}
+    for name, key in chosen.items():
+        groups.setdefault(key, []).append(name)
+    return [(tuple(names), key) for key, names in groups.items()]
+
+
+def group_label(names) -> str:
+    """'d_vx = d_wz': the names of picks that are one design."""
+    return " = ".join(pick_name(n) for n in names)
+
+
+def group_title(names) -> str:
+    """'d_vx = d_wz: fast running, fast turning' (what each pick is for, when it is a standout)."""
+    purposes = [ROLE_TITLES[n].split(": ", 1)[1] for n in names if n in ROLE_TITLES]
+    return group_label(names) + (f": {', '.join(purposes)}" if purposes else "")
+
+
+def ring_sizes(n: int, largest: float = 15.0, smallest: float = 6.0) -> list[float]:
+    """Marker sizes (pt) for `n` picks drawn in order as open rings, largest first: picks of different
+    designs that fall on one point of a projection show as concentric rings, none hidden."""
+    if n <= 1:
+        return [largest * 0.8] * n
+    return [largest - (largest - smallest) * k / (n - 1) for k in range(n)]
+
+
+def line_widths(n: int, widest: float = 5.0, thinnest: float = 1.5) -> list[float]:
+    """Line widths for `n` curves drawn in order, widest first: equal curves stay visible one on another."""
+    if n <= 1:
+        return [2.0] * n
+    return [widest - (widest - thinnest) * k / (n - 1) for k in range(n)]
 
 
 def _figure(w_in: float, h_in: float):
@@ -127,8 +168,8 @@ def command_space(panels: list[dict]):
                           linewidth=0.6)
             ax.add_collection(PatchCollection(other["dropped"], facecolor="0.85", edgecolor="0.55", hatch="///",
                                               linewidth=0.4))
-            ax.add_collection(PatchCollection(other["infeasible"], facecolor="none", edgecolor="0.75",
-                                              linewidth=0.5, linestyle=":"))
+            ax.add_collection(PatchCollection(other["infeasible"], facecolor="none", edgecolor="0.35",
+                                              linewidth=0.9, linestyle=(0, (1.0, 2.0))))
             ax.set_xlim(x_edges[0], x_edges[-1])
             ax.set_ylim(y_edges[0], y_edges[-1])
             ax.set_aspect("equal")
@@ -146,58 +187,80 @@ def command_space(panels: list[dict]):
                  label="velocity reward")
     fig.colorbar(matplotlib.cm.ScalarMappable(cot_norm, cot_map), cax=fig.add_subplot(grid[1, cols]),
                  label="COT (v_x ≠ 0)")
-    fig.suptitle("Feasible command space: kept cells (colour), dropped for symmetry (hatched), infeasible (dotted)",
-                 fontsize=10)
+    fig.suptitle("Command space per design: kept cells (colour), feasible but dropped for symmetry (grey, hatched), "
+                 "evaluated and infeasible (dotted outline); blank cells were not evaluated", fontsize=10)
     return fig
 
 
 def metric_trends(columns: dict, bins: dict, tops: dict, standouts: dict):
-    """Fig. 7: each metric against each derived parameter; mean line, shaded range, top-set dots, standouts x.
+    """Fig. 7: each metric against each derived parameter: every design (grey), mean line and min-max band
+    per bin (points with range bars where fewer than three bins hold enough designs), top-set dots, and
+    the standouts as open rings (picks of one design share one ring and one label).
 
     `columns`: metrics.csv columns; `bins[param][metric]` from trends.binned; `tops[metric]` indices of
     the metric's top set; `standouts`: name -> row index.
     """
     fig = _figure(4.0 * len(DERIVED_COLUMNS), 3.0 * len(METRIC_COLUMNS))
     metric_role = {"m_vx": "vx", "m_wz": "wz", "m_cot": "cot"}
+    groups = pick_groups(standouts)
+    sizes = ring_sizes(len(groups), 13.0, 6.0)
     for r, m in enumerate(METRIC_COLUMNS):
         for c, p in enumerate(DERIVED_COLUMNS):
             ax = fig.add_subplot(len(METRIC_COLUMNS), len(DERIVED_COLUMNS), r * len(DERIVED_COLUMNS) + c + 1,
                                  sharex=fig.axes[c] if r else None)
-            if p == "ks_r2_n_per_m" and np.nanmin(columns[p]) > 0:
+            x_all = np.asarray(columns[p], dtype=float)
+            if p == "ks_r2_n_per_m" and np.nanmin(x_all) > 0:
                 ax.set_xscale("log")
             elif p == "kp_r2_n_per_m":
                 ax.set_xscale("symlog", linthresh=10.0)
+            ax.plot(x_all, columns[m], ".", ms=3, color="0.6", label="every design", zorder=1)
             b = bins[p][m]
-            if b["centre"]:
-                ax.fill_between(b["centre"], b["lo"], b["hi"], color="0.8", alpha=0.7, lw=0, label="range")
-                ax.plot(b["centre"], b["mean"], "-", color="k", lw=1.5, label="mean")
+            if len(b["centre"]) >= 3:
+                ax.fill_between(b["centre"], b["lo"], b["hi"], color="0.8", alpha=0.7, lw=0, label="range", zorder=0)
+                ax.plot(b["centre"], b["mean"], "-", color="k", lw=1.5, label="mean", zorder=2)
+            elif b["centre"]:
+                centre, mean = np.asarray(b["centre"]), np.asarray(b["mean"])
+                ax.errorbar(centre, mean, yerr=[mean - np.asarray(b["lo"]), np.asarray(b["hi"]) - mean], fmt="D",
+                            ms=5, color="k", capsize=3, lw=1.2, zorder=2)
+                values = np.unique(x_all[np.isfinite(x_all)])
+                ax.text(0.02, 0.97, f"{values.size} distinct value(s), {len(centre)} with ≥ 3 designs:\n"
+                        "mean and range per value, no band", transform=ax.transAxes, fontsize=6.5, va="top",
+                        color="0.25")
             top = np.asarray(tops.get(m, []), dtype=int)
             role = metric_role[m]
             if top.size:
-                ax.plot(columns[p][top], columns[m][top], ".", ms=4, color=colour(role), alpha=0.7,
-                        label="top set")
-            for name, k in standouts.items():
-                ax.plot(columns[p][k], columns[m][k], "x", ms=9 if name == role else 6, mew=2.2 if name == role else 1.4,
-                        color=colour(name), label=f"d_{name}")
+                ax.plot(x_all[top], columns[m][top], ".", ms=5, color=colour(role), alpha=0.8,
+                        label="top set", zorder=3)
+            for (names, k), ms in zip(groups, sizes):
+                ax.plot(x_all[k], columns[m][k], "o", ms=ms, mfc="none", mew=2.0, mec=colour(names[0]),
+                        label=group_label(names), zorder=4)
+            finite = x_all[np.isfinite(x_all)]
+            if finite.size and ax.get_xscale() == "linear":  # every design inside the axis, with a margin
+                lo, hi = finite.min(), finite.max()
+                pad = 0.06 * (hi - lo) if hi > lo else max(abs(lo) * 0.1, 1e-6)
+                ax.set_xlim(lo - pad, hi + pad)
             if r == len(METRIC_COLUMNS) - 1:
                 ax.set_xlabel(LABELS[p], fontsize=9)
             if c == 0:
                 ax.set_ylabel(LABELS[m], fontsize=9)
             ax.tick_params(labelsize=8)
             ax.grid(True, alpha=0.3)
-            if r == 0 and c == 0:
-                ax.legend(fontsize=7, loc="upper left")
-    fig.suptitle("Metrics against derived design parameters (line: mean per bin; band: min to max; dots: top set)",
-                 fontsize=10)
+    entries: dict = {}
+    for ax in fig.axes:  # a panel without a band has no 'range' entry: take each label once from any panel
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            entries.setdefault(lab, h)
+    fig.legend(list(entries.values()), list(entries), loc="outside lower center", ncol=min(len(entries), 8), fontsize=8)
+    fig.suptitle("Metrics against derived design parameters (grey: every design; line: mean per bin; band: min to max; "
+                 "dots: top set; rings: standouts)", fontsize=10)
     return fig
 
 
 def leg_shapes(legs: list[tuple[str, str, object]]):
-    """Fig. 8: solved legs side by side on one scale; `legs` is (name, title, laminate Leg)."""
+    """Fig. 8: solved legs side by side on one scale; `legs` is (name, title, laminate Leg), one per design."""
     from laminate.drawing import draw
 
     n = len(legs)
-    fig = _figure(3.4 * n, 4.4)
+    fig = _figure(3.4 * n, 4.6)
     lo = np.min([np.min(np.vstack(list(leg.points.values()) + [leg.hip[None]]), axis=0) for _, _, leg in legs], axis=0)
     hi = np.max([np.max(np.vstack(list(leg.points.values()) + [leg.hip[None]]), axis=0) for _, _, leg in legs], axis=0)
     pad = 0.008
@@ -220,73 +283,94 @@ def leg_shapes(legs: list[tuple[str, str, object]]):
 
 
 def leg_card(leg, name: str):
-    """A small drawing of one selected leg for its card in the report."""
+    """A small drawing of one selected leg for its card in the report (text sized for the card)."""
+    from matplotlib.ticker import MaxNLocator
+
     from laminate.drawing import draw
 
-    fig = _figure(2.6, 2.9)
+    fig = _figure(2.4, 2.7)
     ax = fig.add_subplot(1, 1, 1)
     draw(ax, leg, title=False, legend=False, point_labels=False)
-    ax.tick_params(labelsize=6)
-    ax.xaxis.label.set_size(6)
+    ax.tick_params(labelsize=9)
+    ax.xaxis.set_major_locator(MaxNLocator(4))
+    ax.yaxis.set_major_locator(MaxNLocator(5))
+    ax.xaxis.label.set_size(9)
     ax.yaxis.label.set_text("y (mm)")
-    ax.yaxis.label.set_size(6)
+    ax.yaxis.label.set_size(9)
     for spine in ax.spines.values():
         spine.set_color(colour(name))
     return fig
 
 
 def per_vx(curves: list[dict]):
-    """Fig. 9: velocity reward and COT per commanded v_x; `curves`: name, label, source ('sim'|'real'), vx, reward, cot."""
-    fig = _figure(10.0, 3.8)
+    """Fig. 9: velocity reward and COT per commanded v_x; `curves`: name, label, source ('sim'|'real'), vx,
+    reward, cot and (sim) feasible, the feasible cells at each v_x. One curve per design and source (its
+    label names every pick of that design); curves drawn widest first so equal ones stay visible. COT at a
+    v_x with no feasible cell is an open marker off the line."""
+    fig = _figure(10.0, 4.0)
     ax_r = fig.add_subplot(1, 2, 1)
     ax_c = fig.add_subplot(1, 2, 2)
-    for cv in curves:
-        style = dict(color=colour(cv["name"]), lw=1.8, ms=5)
+    widths = line_widths(len(curves))
+    sizes = ring_sizes(len(curves), 10.0, 4.0)
+    unmarked = False
+    for cv, lw, ms in zip(curves, widths, sizes):
+        style = dict(color=colour(cv["name"]), lw=lw, ms=ms)
         fmt = "o-" if cv["source"] == "sim" else "s--"
         lab = f"{cv['label']} ({'simulation' if cv['source'] == 'sim' else 'real robot'})"
         ax_r.plot(cv["vx"], cv["reward"], fmt, label=lab, **style)
         vx = np.asarray(cv["vx"], dtype=float)
         cot = np.asarray(cv["cot"], dtype=float)
+        feasible = np.asarray(cv.get("feasible") or [1] * vx.size) > 0
         ok = np.isfinite(cot) & (np.abs(vx) > 1e-9)
-        ax_c.plot(vx[ok], cot[ok], fmt, label=lab, **style)
+        ax_c.plot(vx[ok & feasible], cot[ok & feasible], fmt, label=lab, **style)
+        if (ok & ~feasible).any():
+            unmarked = True
+            ax_c.plot(vx[ok & ~feasible], cot[ok & ~feasible], fmt[0], mfc="white", mec=style["color"], mew=1.5,
+                      ms=ms, ls="none")
     ax_r.axhline(R_TH, color="0.5", ls=":", lw=1, label="feasibility threshold")
     ax_r.set_xlabel("commanded v_x (m/s)")
     ax_r.set_ylabel("velocity reward (mean over w_z commands)")
     ax_c.set_xlabel("commanded v_x (m/s)")
     ax_c.set_ylabel("COT (mean over w_z commands)")
+    ax_c.set_title("filled: at least one feasible cell at that v_x" + ("; open: none feasible" if unmarked else ""),
+                   fontsize=8)
+    ax_r.set_title("dotted: feasibility threshold r_th", fontsize=8)
     for ax in (ax_r, ax_c):
         ax.grid(True, alpha=0.3)
         ax.tick_params(labelsize=8)
     ax_r.legend(fontsize=7)
-    fig.suptitle("Velocity reward and COT per commanded v_x", fontsize=10)
+    fig.suptitle("Velocity reward and COT per commanded v_x, mean over the evaluated w_z cells", fontsize=10)
     return fig
 
 
 def design_space(columns: dict, chosen: dict, metric: str = "m_vx"):
-    """The space (paper Fig. 5 planes) with every design coloured by `metric` and the chosen ones marked."""
+    """The space (paper Fig. 5 planes) with every design coloured by `metric` and the picks as open rings
+    (picks of one design share one ring and label; rings of designs on one point are concentric)."""
     planes = (("travel_offset", "travel_length"), ("input_range", "travel_length"),
               ("input_range", "parallel_stiffness"), ("input_range", "series_stiffness"))
-    fig = _figure(13.0, 3.8)
+    fig = _figure(13.0, 4.0)
     values = columns[metric]
     order = np.argsort(np.nan_to_num(values, nan=-np.inf), kind="stable")  # best drawn last, on top
+    groups = pick_groups(chosen)
+    sizes = ring_sizes(len(groups))
     sc = None
     for k, (xn, yn) in enumerate(planes):
         ax = fig.add_subplot(1, 4, k + 1)
         x, y = columns[xn], columns[yn]
         sc = ax.scatter(x[order], y[order], c=values[order], s=30, cmap="viridis", lw=0.3, edgecolors="0.3")
-        for name, i in chosen.items():
-            ax.plot(x[i], y[i], "x", ms=11, mew=2.2, color=colour(name), label=name)
+        for (names, i), ms in zip(groups, sizes):
+            ax.plot(x[i], y[i], "o", ms=ms, mfc="none", mew=2.2, mec=colour(names[0]), label=group_label(names))
         ax.set_xlabel(LABELS[xn], fontsize=8)
         ax.set_ylabel(LABELS[yn], fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(True, alpha=0.3)
     handles, labels = fig.axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), fontsize=7)
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 7), fontsize=7)
     fig.colorbar(sc, ax=fig.axes, shrink=0.9, label=LABELS[metric])
     fig.suptitle(f"The evaluated design space ({values.size} designs) on four planes; colour: the best "
-                 f"{LABELS[metric]} at each point; x: selected designs", fontsize=10)
+                 f"{LABELS[metric]} at each point; rings: the picks", fontsize=10)
     return fig
 
 
-__all__ = ["ROLE_COLOURS", "colour", "save", "render", "render_all", "command_space", "metric_trends", "leg_shapes", "leg_card", "per_vx",
-           "design_space"]
+__all__ = ["ROLE_COLOURS", "colour", "save", "render", "render_all", "command_space", "metric_trends", "leg_shapes",
+           "leg_card", "per_vx", "design_space", "pick_name", "pick_groups", "group_label", "group_title"]

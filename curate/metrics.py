@@ -3,6 +3,8 @@
 A cell (i, j) of a design is *kept* when it and its three reflections (-i, j), (i, -j), (-i, -j) are all
 feasible, so a design's command space is symmetric. Over the kept cells:
 m_vx = Σ 0.2·|i| (m/s), m_wz = Σ 0.2·|j| (rad/s), m_COT = mean COT over kept cells with i ≠ 0.
+m_vx and m_wz are sums over cells, not speeds: a design whose fastest kept cell is 0.4 m/s can have
+m_vx = 2 m/s; max_vx_mps and max_wz_radps are the fastest kept cell's |v_x| and |w_z|.
 
 Derived parameters (section 8.2) come from the design vector: leg length l_oe' + l_ee' (m), moment arm
 r = l_ee'/θ_faf' (m/rad), and the equivalent stiffnesses along the stroke k_p/r², k_s/r² (N/m).
@@ -31,13 +33,15 @@ COUNT_COLUMNS = ("kept_cells", "feasible_cells", "evaluated_cells", "max_vx_mps"
 METRICS_CSV_COLUMNS = DESIGN_FIELDS + METRIC_COLUMNS + DERIVED_COLUMNS + COUNT_COLUMNS
 
 LABELS = {
-    "m_vx": "m_vx (m/s)", "m_wz": "m_wz (rad/s)", "m_cot": "m_COT",
+    "m_vx": "m_vx: Σ|v_x| of kept cells (m/s)", "m_wz": "m_wz: Σ|w_z| of kept cells (rad/s)",
+    "m_cot": "m_COT: mean COT of kept cells",
     "leg_length_m": "leg length l_oe'+l_ee' (m)", "moment_arm_m_per_rad": "moment arm r (m/rad)",
     "kp_r2_n_per_m": "k_p/r² (N/m)", "ks_r2_n_per_m": "k_s/r² (N/m)",
     "travel_offset": "travel offset l_oe' (m)", "travel_length": "travel length l_ee' (m)",
     "input_range": "input range θ_faf' (rad)", "parallel_stiffness": "k_p (N·m/rad)",
     "series_stiffness": "k_s (N·m/rad)", "kept_cells": "kept cells", "feasible_cells": "feasible cells",
-    "evaluated_cells": "evaluated cells", "max_vx_mps": "max |v_x| (m/s)", "max_wz_radps": "max |w_z| (rad/s)",
+    "evaluated_cells": "evaluated cells", "max_vx_mps": "fastest kept |v_x| (m/s)",
+    "max_wz_radps": "fastest kept |w_z| (rad/s)",
 }
 
 

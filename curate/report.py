@@ -16,7 +16,7 @@ from laminate.design import DESIGN_FIELDS
 
 from .metrics import DERIVED_COLUMNS, LABELS, METRIC_COLUMNS, METRICS_CSV_COLUMNS, read_metrics
 from .select import NICHES, STANDOUTS, read_selection, selected
-from .figures import ROLE_COLOURS, ROLE_TITLES, colour
+from .figures import ROLE_COLOURS, ROLE_TITLES, colour, group_label, pick_groups, pick_name
 
 CSS = """
 body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;margin:0;color:#222;background:#f6f7f9}
@@ -30,17 +30,19 @@ section{margin-top:26px} h2{font-size:20px;border-bottom:2px solid #dde;padding-
 .card{background:#fff;border-radius:8px;border-top:6px solid var(--c);box-shadow:0 1px 3px #0002;
       padding:12px 14px;flex:1 1 400px;max-width:520px;box-sizing:border-box}
 .card h3{margin:0 0 4px 0;color:var(--c);font-size:17px} .card .why{font-size:13px;color:#444;margin:4px 0 8px 0}
-.card .body{display:flex;gap:10px} .card img{width:170px;height:auto;border:1px solid #eee;border-radius:4px}
+.card .body{display:flex;gap:10px} .card img{width:190px;height:auto;border:1px solid #eee;border-radius:4px;align-self:flex-start}
 .kv{border-collapse:collapse;font-size:12px} .kv td{padding:1px 6px 1px 0} .kv td:first-child{color:#666}
-pre{background:#f0f2f5;border-radius:4px;padding:6px 8px;font-size:11.5px;white-space:pre-wrap;word-break:break-all;margin:4px 0}
+pre{background:#f0f2f5;border-radius:4px;padding:6px 8px;font-size:11px;white-space:pre-wrap;word-break:normal;overflow-wrap:normal;
+    overflow-x:auto;margin:4px 0}
+.same{background:#fff3cd;border-radius:4px;padding:3px 6px;font-size:12.5px;margin:4px 0}
 figure{background:#fff;margin:12px 0;padding:10px;border-radius:8px;box-shadow:0 1px 3px #0002}
 figure img{max-width:100%;height:auto} figcaption{font-size:13px;color:#444;margin-top:6px}
 .trend{background:#fff;border-left:5px solid #1f4e8c;padding:8px 12px;margin:8px 0;font-size:14.5px;border-radius:4px}
 .trend b{display:block;font-size:12px;color:#1f4e8c;text-transform:uppercase;letter-spacing:.04em}
 table.data{border-collapse:collapse;font-size:12px;background:#fff}
-table.data th{position:sticky;top:0;background:#e8ecf2;cursor:pointer;padding:4px 6px;text-align:right;
-              white-space:nowrap;user-select:none} table.data th:hover{background:#d5dce8}
-table.data td{padding:2px 6px;text-align:right;border-bottom:1px solid #eef} table.data tr.sel td{background:#fff6d8}
+table.data th{position:sticky;top:0;background:#e8ecf2;cursor:pointer;padding:4px 5px;text-align:right;
+              max-width:92px;vertical-align:bottom;font-weight:600;user-select:none} table.data th:hover{background:#d5dce8}
+table.data td{padding:2px 5px;text-align:right;border-bottom:1px solid #eef;white-space:nowrap} table.data tr.sel td{background:#fff6d8}
 table.data td.tag{text-align:left;font-weight:600}
 .scroll{max-height:620px;overflow:auto;border:1px solid #dde;border-radius:6px}
 .small{font-size:12px;color:#666} .pill{display:inline-block;padding:0 6px;border-radius:8px;color:#fff;font-size:11px;margin-right:3px}
@@ -120,8 +122,10 @@ def _card(out: Path, name: str, entry: dict, legs: dict, fab: dict | None) -> st
             ("l_ee' travel length", f"{d['travel_length'] * 1e3:.0f} mm"),
             ("θ_faf' input range", f"{d['input_range']:.2f} rad"),
             ("k_p, k_s", f"{d['parallel_stiffness']:.2f}, {d['series_stiffness']:.2f} N·m/rad"),
-            ("m_vx · m_wz · m_COT", f"{_num(m['m_vx'], 3)} · {_num(m['m_wz'], 3)} · {_num(m['m_cot'], 3)}"),
-            ("max |v_x|, |w_z|", f"{_num(m['max_vx_mps'], 2)} m/s, {_num(m['max_wz_radps'], 2)} rad/s"),
+            ("m_vx: Σ|v_x| of kept cells", f"{_num(m['m_vx'], 3)} m/s (fastest kept cell {_num(m['max_vx_mps'], 2)} m/s)"),
+            ("m_wz: Σ|w_z| of kept cells",
+             f"{_num(m['m_wz'], 3)} rad/s (fastest kept cell {_num(m['max_wz_radps'], 2)} rad/s)"),
+            ("m_COT: mean COT of kept cells", _num(m['m_cot'], 3)),
             ("leg length", f"{m['leg_length_m'] * 1e3:.0f} mm"),
             ("moment arm r", f"{m['moment_arm_m_per_rad'] * 1e3:.1f} mm/rad"),
             ("k_p/r², k_s/r²", f"{_num(m['kp_r2_n_per_m'], 3)}, {_num(m['ks_r2_n_per_m'], 3)} N/m"),
@@ -131,14 +135,15 @@ def _card(out: Path, name: str, entry: dict, legs: dict, fab: dict | None) -> st
     card_png = out / "figures" / "legs" / f"{name}.png"
     img = _img(card_png, f"leg {name}") if card_png.exists() else ""
     info = legs.get(name, {})
-    source = f'<div class="small">Shape: {_e(info.get("source", "?"))}</div>' if info else ""
+    source = f'<div class="small">Leg shape: {_e(info.get("source", "?"))}</div>' if info else ""
     title = ROLE_TITLES.get(name, name.replace("_", " "))
     same = [n for n, i in legs.items() if n != name and i["design"] == entry["design"]]
-    also = f'<div class="small">The same design is also selected as: {_e(", ".join(same))}</div>' if same else ""
+    also = (f'<div class="same">One leg, {len(same) + 1} picks: {_e(group_label([name] + same))} '
+            f'(the same design; its figures carry all {len(same) + 1} names on one marker)</div>') if same else ""
     cmds = _commands(name, info["row"], fab) if info else ""
     return (f'<div class="card" id="card-{_e(name)}" style="--c:{colour(name)}"><h3>{_e(title)}</h3>'
-            f'<div class="why">{_e(entry["why"])}</div><div class="body">{img}<table class="kv">{kv}</table></div>'
-            f"{also}{source}{cmds}</div>")
+            f'{also}<div class="why">{_e(entry["why"])}</div><div class="body">{img}<table class="kv">{kv}</table></div>'
+            f"{source}{cmds}</div>")
 
 
 def _metrics_table(out: Path, flat: dict) -> str:
@@ -147,13 +152,14 @@ def _metrics_table(out: Path, flat: dict) -> str:
     for name, e in flat.items():
         tags.setdefault(table.index_of(e["design"]), []).append(name)
     cols = [c for c in METRICS_CSV_COLUMNS if c not in ("evaluated_cells",)]
-    head = "<th>#</th><th>selected</th>" + "".join(f"<th title='{_e(c)}'>{_e(LABELS.get(c, c))}</th>" for c in cols)
+    head = ("<th title='data row of metrics.csv, 0 = the first (as --row counts)'>row</th><th>selected</th>"
+            + "".join(f"<th title='{_e(c)}'>{_e(LABELS.get(c, c))}</th>" for c in cols))
     body = []
     for k in range(len(table)):
         t = tags.get(k, [])
-        pills = "".join(f'<span class="pill" style="background:{colour(n)}">{_e(n)}</span>' for n in t)
+        pills = "".join(f'<span class="pill" style="background:{colour(n)}">{_e(pick_name(n))}</span>' for n in t)
         cells = "".join(f'<td data-v="{table.columns[c][k]!r}">{_num(float(table.columns[c][k]))}</td>' for c in cols)
-        body.append(f'<tr class="{"sel" if t else ""}"><td data-v="{k + 1}">{k + 1}</td>'
+        body.append(f'<tr class="{"sel" if t else ""}"><td data-v="{k}">{k}</td>'
                     f'<td class="tag" data-v="{_e(" ".join(t)) or "~"}">{pills}</td>{cells}</tr>')
     return (f'<div class="scroll"><table class="data" id="metrics"><thead><tr>{head}</tr></thead>'
             f'<tbody>{"".join(body)}</tbody></table></div>')
@@ -207,6 +213,10 @@ def render(out: str | Path, source: str = "eval_cells.csv", fab: bool = False) -
     t5 = out / "real_table5.csv"
     table5 = (f'<p class="small">Real robot, Table 5 (best |v̄_x|, best |w̄_z| and lowest COT with their commands, '
               f'from the --real folder):</p>{_csv_table(t5)}') if t5.exists() else ""
+    groups = pick_groups({k: tuple(e["design"]) for k, e in flat.items()})
+    shared = [group_label(names) for names, _ in groups if len(names) > 1]
+    distinct = (f"{len(flat)} picks, {len(groups)} distinct legs" + (f": {'; '.join(shared)} are one design each."
+                                                                     if shared else "."))
     legend = " ".join(f'<span class="pill" style="background:{c}">{_e(ROLE_TITLES[k])}</span>'
                       for k, c in ROLE_COLOURS.items())
     fig9_caption = ("Velocity reward and COT averaged over each commanded v_x for the standouts, simulation "
@@ -220,7 +230,9 @@ def render(out: str | Path, source: str = "eval_cells.csv", fab: bool = False) -
 <header><h1>Leg curation: standout and niche designs</h1>
 <p>{n} designs evaluated ({_e(source)}); {moving} of them track a non-zero v_x command in a symmetric
 command space. Standouts are picked per metric among the designs within 10 % of the best, as the one most
-typical of that top set.</p><p>{legend}</p></header>
+typical of that top set. m_vx and m_wz are sums over the kept cells of |v_x| and |w_z| (a leg
+whose fastest kept cell is 0.4 m/s can score m_vx = 2 m/s); each card shows its fastest kept cell beside them.</p>
+<p><b>{_e(distinct)}</b></p><p>{legend}</p></header>
 <nav><a href="#standouts">Standouts</a><a href="#niche">Niche designs</a>{'<a href="#user">Your selections</a>' if user else ''}
 <a href="#trends">Trends</a><a href="#fig6">Command spaces</a><a href="#fig9">Per speed</a><a href="#fig5">Design space</a>
 <a href="#table">All designs</a></nav>

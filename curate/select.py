@@ -143,8 +143,10 @@ def select(table: MetricsTable, user: tuple[UserSelection, ...] = ()) -> dict:
         threshold = (1 - TOP_FRACTION) * best if maximise else (1 + TOP_FRACTION) * best
         rule = (f"{col} {'>' if maximise else '<'} {threshold:.4g} ({'0.9·max' if maximise else '1.1·min'}, "
                 f"best {best:.4g}); medoid of the top set")
-        why = (f"{purpose}: {col} = {v[k]:.3g} against the best {best:.3g}; of the {members.size} designs within 10 % "
-               f"of the best it is the one closest on average to the others (normalised design space)")
+        why = (f"{purpose}: {col} = {v[k]:.3g} against the best {best:.3g}; "
+               + ("it is the only design within 10 % of the best" if members.size == 1 else
+                  f"of the {members.size} designs within 10 % of the best it is the one closest on average to the "
+                  "others (normalised design space)"))
         out[name] = _entry(table, k, rule, why, members, {"purpose": purpose, "metric": col, "best": best,
                                                          "threshold": threshold})
     # Niche designs: among the designs that move at all (a kept cell with v_x != 0), else among all.
