@@ -255,6 +255,16 @@ def fig6_designs(table_designs: np.ndarray, first: list[int], count: int = FIG6_
 def step_figures(out: Path, cells, real: list[dict] | None = None, progress=None) -> dict:
     from . import figures
 
+    written = figures.render_all(figure_jobs(out, cells, real))
+    _say(progress, f"  {len(written)} figure files")
+    return {"figures": len(written), "real": bool(real)}
+
+
+def figure_jobs(out: Path, cells, real: list[dict] | None = None) -> list[tuple]:
+    """The figures of the curation in `out` as render jobs (figure function name, args, stem, formats);
+    writes per_vx.csv (Fig. 9's data) on the way."""
+    from . import figures
+
     fig_dir = out / "figures"
     (fig_dir / "legs").mkdir(parents=True, exist_ok=True)
     table = read_metrics(out / "metrics.csv")
@@ -305,9 +315,7 @@ def step_figures(out: Path, cells, real: list[dict] | None = None, progress=None
     write_per_vx(out / "per_vx.csv", curves)
     if curves:
         jobs.append(("per_vx", (curves,), fig_dir / "fig9_per_vx", FORMATS))
-    written = figures.render_all(jobs)
-    _say(progress, f"  {len(written)} figure files")
-    return {"figures": len(written), "real": bool(real)}
+    return jobs
 
 
 # -- step 6: the report -----------------------------------------------------------------------------
@@ -434,4 +442,5 @@ def curate(cells_path: str | Path, out_dir: str | Path, options: CurateOptions =
 
 
 __all__ = ["CurateOptions", "curate", "step_metrics", "step_select", "step_trends", "step_legs", "step_figures",
+           "figure_jobs",
            "step_report", "step_fab", "read_real", "solved_leg", "selected_legs", "REAL_COLUMNS", "REAL_FILE"]
