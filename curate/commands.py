@@ -61,7 +61,11 @@ def _register_eval(sub) -> None:
 def _run_eval(args) -> int:
     import json
 
+    from pathlib import Path
+
     from curate.evaluate import EvalSettings, design_pairs, evaluate, format_summary, load_policy
+
+    from .designset import RESOLVED_DESIGNS, design_only, write_pairs
 
     early = {k: v for k, v in (("min_episodes", args.min_episodes), ("max_episodes", args.max_episodes),
                                ("alpha", args.alpha), ("agree_z", args.agree_z), ("cot_rel_error", args.cot_error))
@@ -72,7 +76,14 @@ def _run_eval(args) -> int:
 
     policy = load_policy(args.policy)
     pairs = design_pairs(args.designs)
-    with hold_run_folder(args.out, f"legs eval --out {args.out}" + (" --resume" if args.resume else "")):
+    import shlex
+
+    from laminate.cli import resume_command, resume_hint
+
+    resume_hint(args, resume_command(args, "legs eval"))
+    with hold_run_folder(args.out, shlex.join(["legs", *getattr(args, "_argv", ["eval"])])):
+        if design_only(args.designs):  # the legs the design-only rows were resolved to, beside the results
+            write_pairs(Path(args.out) / RESOLVED_DESIGNS, pairs)
         result = evaluate(pairs, policy, args.out, settings, workers=args.workers, ray_address=args.ray,
                           resume=args.resume, record_episodes=args.record_episodes)
     with open(f"{args.out}/summary.json") as fh:
@@ -161,16 +172,32 @@ def _register_pipeline(sub) -> None:
 
 
 def _run_pipeline(args) -> int:
-    from .pipeline import DEFAULT_DESIGNS, PipelineOptions, run_pipeline
+    import shlex
+    from pathlib import Path
+
+    from laminate.cli import resume_command, resume_hint
+    from laminate.errors import InputError
+    from laminate.fileio import hold_run_folder
+
+    from .pipeline import DEFAULT_DESIGNS, PipelineOptions, check_designs, discard_unstarted, run_pipeline
 
     opts = PipelineOptions(designs=args.designs or DEFAULT_DESIGNS, policy=args.policy, full=args.full,
                            episodes=args.episodes, seed=args.seed, workers=args.workers, ray=args.ray,
                            vx_cells=tuple(args.vx_cells), wz_cells=tuple(args.wz_cells),
                            resume=args.resume, fab=not args.no_fab)
-    from laminate.fileio import hold_run_folder
-
-    with hold_run_folder(args.out, f"legs pipeline --out {args.out}" + (" --resume" if args.resume else "")):
-        report = run_pipeline(args.out, opts)
+    out = Path(args.out)
+    check_designs(opts.designs)  # a missing or malformed design set fails before anything is made
+    if args.resume and not (out / ".pipeline").is_dir():
+        raise InputError(f"--resume: {out} holds no pipeline run to continue (no .pipeline/); start without --resume")
+    created = not out.exists()
+    resume_hint(args, resume_command(args, "legs pipeline"))
+    try:
+        with hold_run_folder(out, shlex.join(["legs", *args._argv])):
+            report = run_pipeline(out, opts)
+    except InputError:
+        if created:
+            discard_unstarted(out)  # bad input found while running: leave no folder behind
+        raise
     ran = [k for k, v in report["stages"].items() if not v.get("skipped")]
     print(f"legs pipeline: {args.out}/index.html ({len(ran)} stage(s) run, "
           f"{len(report['stages']) - len(ran)} up to date, {report['seconds']:.0f} s)")

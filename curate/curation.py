@@ -336,6 +336,7 @@ def step_fab(out: Path, progress=None) -> dict:
     import mujoco
 
     from fabrication.build import build_outputs, write_outputs
+    from laminate.progress import eta_text
     from simulate.model import export_xml
 
     legs = selected_legs(out)
@@ -369,8 +370,7 @@ def step_fab(out: Path, progress=None) -> dict:
                             "prbm_flags": flags}
             line = f"{len(files) + 1} files, BOM {summary['bom_total_usd']:.2f} USD" + (
                 f"; {len(flags)} flexure flag(s), see its plan.md" if flags else "")
-        rate = n / max(time.perf_counter() - t0, 1e-9)
-        _say(progress, f"  fab {name}: {line} [{n}/{len(legs)}, ETA {(len(legs) - n) / rate:.0f} s]")
+        _say(progress, f"  fab {name}: {line} [{n}/{len(legs)}, {eta_text(n, len(legs), time.perf_counter() - t0)}]")
     (out / "standouts").mkdir(exist_ok=True)
     atomic_write(out / "standouts" / "fab.json", json.dumps(status, indent=1) + "\n")
     return {"fabricated": sum(v["ok"] for v in status.values()), "not_fabricable": sum(not v["ok"] for v in status.values()),

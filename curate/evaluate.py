@@ -653,7 +653,10 @@ class EvalResult:
 
 
 class _Progress:
-    """A line every `every_s`: designs done, cells decided, episodes/s, ETA (laminate.progress draws it)."""
+    """Designs done, cells decided, episodes/s and ETA on a laminate.progress line (redrawn every
+    `every_s` on a terminal; in a log, a line per 10 % or per minute). The ETA is from decided cells
+    as soon as there are some: `cells_expected` (set by the caller when it knows the flood fills'
+    frontiers) is the cells the evaluation will decide in all, projected; else it is from designs done."""
 
     def __init__(self, total_designs: int, stream=None, every_s: float = 2.0):
         from laminate.progress import ProgressLine
@@ -662,17 +665,31 @@ class _Progress:
         self.line = None if stream is None else ProgressLine(stream, every_s)
         self.t0 = time.perf_counter()
         self.designs_done = self.cells = self.episodes = 0
-        self.base_designs = 0
+        self.base_designs = self.base_cells = 0
+        self.cells_expected = 0
+
+    def fraction(self) -> float:
+        if self.cells_expected > 0:
+            return min(self.cells / self.cells_expected, 1.0)
+        return self.designs_done / max(self.total, 1)
 
     def show(self, final: bool = False) -> None:
-        if self.line is None or not (final or self.line.due()):
+        from laminate.progress import eta_seconds, format_seconds
+
+        fraction = self.fraction()
+        if self.line is None or not (final or self.line.due(fraction)):
             return
         el = max(time.perf_counter() - self.t0, 1e-9)
         done = self.designs_done
-        new = max(done - self.base_designs, 0)
-        eta = f"{(self.total - done) * el / new:6.0f} s" if new and done < self.total else ("0 s" if final else "?")
+        if self.cells_expected > 0:
+            new = self.cells - self.base_cells
+            left = eta_seconds(new, new + max(self.cells_expected - self.cells, 0), el)
+        else:
+            new = done - self.base_designs
+            left = eta_seconds(new, new + self.total - done, el)
+        eta = "0 s" if final else "?" if left is None else format_seconds(left)
         self.line.show(f"eval: designs {done}/{self.total} | cells decided {self.cells} | "
-                       f"{self.episodes / el:6.1f} episodes/s | ETA {eta}", final=final)
+                       f"{self.episodes / el:6.1f} episodes/s | ETA {eta}", final=final, fraction=fraction)
 
 
 def evaluate(pairs: Sequence[tuple], policy: Policy, out_dir: str | Path, settings: EvalSettings = EvalSettings(),
@@ -704,11 +721,12 @@ def evaluate(pairs: Sequence[tuple], policy: Policy, out_dir: str | Path, settin
         if workers == 1 and ray_address is None:
             base_done = _count_done(designs, done, settings)
             prog.designs_done = prog.base_designs = base_done
-            prog.cells = from_journal
+            prog.cells = prog.base_cells = from_journal
 
             def show(sched: CellScheduler, st: LoopStats):
                 prog.designs_done = sched.designs_done
                 prog.episodes = st.episodes
+                prog.cells_expected = expected_cells(sched)
                 prog.show()
 
             def on_cells(cells):
@@ -732,6 +750,15 @@ def evaluate(pairs: Sequence[tuple], policy: Policy, out_dir: str | Path, settin
     result = EvalResult(cells=cells, designs=designs, stats=stats, from_journal=from_journal, wall_s=wall)
     atomic_write(out / SUMMARY, json.dumps(summary(result, settings, policy), indent=1, allow_nan=False) + "\n")
     return result
+
+
+def expected_cells(sched: CellScheduler) -> int:
+    """The cells the evaluation will decide in all, projected: a finished design's decided cells, an
+    unfinished one's decided and open cells, or the finished designs' mean if that is more."""
+    counts = [len(sched.decided[d]) + len(sched._open_keys[d]) for d in range(len(sched.designs))]
+    finished = [n for d, n in enumerate(counts) if not sched._open_keys[d]]
+    mean = sum(finished) / len(finished) if finished else 0.0
+    return int(round(sum(n if not sched._open_keys[d] else max(n, mean) for d, n in enumerate(counts))))
 
 
 def _count_done(designs, done, settings) -> int:

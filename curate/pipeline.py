@@ -287,6 +287,42 @@ def index_html(out: Path, opts: PipelineOptions) -> str:
 
 # --- entry point --------------------------------------------------------------------------------------
 
+def check_designs(spec: str) -> None:
+    """Fail now (InputError) on a design set that cannot be read: an empty spec, a bad 'space:N', a
+    file that does not exist or whose columns are wrong. Solving its rows is the designs stage's work."""
+    from laminate.resolve import read_designs
+    from simulate.designs import is_named_set
+
+    text = str(spec).strip()
+    if not text:
+        raise InputError("--designs: empty; expected 'space', 'space:N' or a designs CSV")
+    if is_named_set(text):
+        count = text[len("space:"):] if text != "space" else "1"
+        if not count.isdigit() or int(count) < 1:
+            raise InputError(f"--designs: expected space:N with N a whole number >= 1, got {spec!r}")
+        return
+    path = Path(text).expanduser()
+    if not path.is_file():
+        what = "is a folder" if path.is_dir() else "does not exist"
+        raise InputError(f"--designs: {text} {what}; expected a designs CSV file, 'space' or 'space:N'")
+    if not read_designs(path):
+        raise InputError(f"--designs: {text} has no rows")
+
+
+def discard_unstarted(out: Path) -> None:
+    """Remove run folder `out` if it holds nothing but the lock and an empty .pipeline/ (a run that
+    stopped on bad input before any stage finished)."""
+    import shutil
+
+    try:
+        entries = {p.name for p in out.iterdir()}
+        stamps = list((out / STAMPS).iterdir()) if (out / STAMPS).is_dir() else []
+    except OSError:
+        return
+    if entries <= {".lock", STAMPS} and not stamps:
+        shutil.rmtree(out, ignore_errors=True)
+
+
 def run_pipeline(out_dir: str | Path, opts: PipelineOptions = PipelineOptions(),
                  say: Callable[[str], None] | None = None) -> dict:
     """Run (or continue) the pipeline into `out_dir`; returns a summary per stage."""
@@ -305,4 +341,4 @@ def run_pipeline(out_dir: str | Path, opts: PipelineOptions = PipelineOptions(),
     return Pipeline(out, say).run(stages)
 
 
-__all__ = ["PipelineOptions", "run_pipeline", "index_html", "local_links", "DEFAULT_DESIGNS", "STAGES"]
+__all__ = ["PipelineOptions", "run_pipeline", "check_designs", "discard_unstarted", "index_html", "local_links", "DEFAULT_DESIGNS", "STAGES"]

@@ -26,6 +26,40 @@ COMMAND_MODULES = (
 )
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main process so a command stops as on Ctrl-C (its cleanup runs, and it
+    says how to resume); exit 143."""
+
+
+def _on_sigterm(signum, frame):
+    import os
+    import signal
+
+    if os.getpid() != _MAIN_PID:  # a forked worker: die as it would have
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        os.kill(os.getpid(), signal.SIGTERM)
+        return
+    raise Terminated()
+
+
+_MAIN_PID = None
+
+
+def resume_hint(args, command: str) -> None:
+    """Record on `args` the exact command that continues this run, for the line printed if it is stopped."""
+    args._resume_command = command
+
+
+def resume_command(args, prog: str) -> str:
+    """`prog` with the arguments it was given and --resume (once): the command that continues the run."""
+    import shlex
+
+    argv = list(getattr(args, "_argv", []))
+    head = prog.split()[1:]  # the subcommand words, e.g. ['pipeline']
+    rest = argv[len(head):] if argv[:len(head)] == head else argv
+    return shlex.join(["legs", *head, *rest, *([] if "--resume" in rest else ["--resume"])])
+
+
 class RegistryError(RuntimeError):
     """A command module of the registry is missing or has no register(sub)."""
 
@@ -106,8 +140,19 @@ def build_parser(modules=COMMAND_MODULES) -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    import os
+    import signal
+
+    global _MAIN_PID
     parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(argv)
+    args._argv = argv
+    _MAIN_PID = os.getpid()
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread: no handler
+        previous = None
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
@@ -120,9 +165,25 @@ def main(argv=None) -> int:
     except NoValidLeg as e:
         print(f"{prog}: {e}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print(f"{prog}: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:
+        term = isinstance(e, Terminated)
+        start = "\n" if _is_terminal(sys.stderr) else ""  # off the progress line it interrupted
+        hint = getattr(args, "_resume_command", None)
+        print(f"{start}{prog}: {'terminated (SIGTERM)' if term else 'interrupted'}"
+              + ("; continue with:" if hint else ""), file=sys.stderr)
+        if hint:
+            print(hint, file=sys.stderr)
+        sys.stderr.flush()
+        return 143 if term else 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _is_terminal(stream) -> bool:
+    from .progress import is_terminal
+
+    return is_terminal(stream)
 
 
 if __name__ == "__main__":

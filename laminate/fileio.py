@@ -24,9 +24,15 @@ def ensure_writable_dir(path: str | Path, field: str = "--out") -> Path:
     return path
 
 
-def ensure_writable_file(path: str | Path, field: str = "--out") -> Path:
+def ensure_writable_file(path: str | Path, field: str = "--out", parents: bool = True) -> Path:
+    """Check that file `path` can be written. Its missing folders are created when `parents`, else
+    refused (a typo in a folder name is an error, not a new folder; commands offer --parents)."""
     path = Path(path)
-    ensure_writable_dir(path.parent if str(path.parent) else Path("."), field)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not parents and not folder.is_dir():
+        what = "is not a folder" if folder.exists() else "does not exist"
+        raise InputError(f"{field}: folder {folder} {what}; create it first, or add --parents")
+    ensure_writable_dir(folder, field)
     if path.exists() and path.is_dir():
         raise InputError(f"{field}: {path} is a folder, expected a file name")
     return path

@@ -277,3 +277,66 @@ def checked(res: Resolution, allow_invalid: bool = False) -> Resolution:
     if not res.valid and not allow_invalid:
         raise NoValidLeg(res.report)
     return res
+
+
+# -- design sets: a designs file whose rows may lack shapes ------------------------------------------
+
+def needs_solving(records) -> bool:
+    """Whether some row of a designs file has no shape (a design-only CSV: the five design columns)."""
+    return any(r.shape is None for r in records)
+
+
+def resolve_records(records, source: str = "designs", seed: int = 0, attempts: int = DEFAULT_ATTEMPTS,
+                    say=None, stream=None) -> tuple[list, list[str]]:
+    """The rows of a design set with a shape each: a row that has one as it is; any other through the
+    one leg resolver (solve_leg: the shipped space's stored shape, else a warm-started solve). Returns
+    (records of valid legs, one line per row that has none, also passed to `say`; default stderr).
+    A progress line with ETA on `stream` (default stderr) while rows are solved."""
+    import sys
+
+    from .design import LegRecord
+    from .progress import Counter
+
+    if say is None:
+        def say(line):
+            print(line, file=sys.stderr, flush=True)
+    records = list(records)
+    todo = sum(r.shape is None for r in records)
+    counter = Counter(f"{source}: resolving the legs of design-only rows", todo, stream) if todo else None
+    out, failed = [], []
+    stored = solved = 0
+    try:
+        for row, rec in enumerate(records):
+            if rec.shape is not None:
+                out.append(rec)
+                continue
+            res = solve_leg(rec.design, seed=seed, attempts=attempts)
+            stored += res.source == "shipped"
+            solved += res.source == "solved" and res.valid
+            counter.step(f"{stored} stored, {solved} solved")
+            if res.valid:
+                out.append(LegRecord(res.leg.design, res.leg.shape, res.leg.link_length_cost))
+            else:
+                line = f"{source}: row {row} left out: {res.report}"
+                failed.append(line)
+                counter.end()
+                say(line)
+    finally:
+        if counter is not None:
+            counter.end()
+    return out, failed
+
+
+def read_design_set(path, seed: int = 0, attempts: int = DEFAULT_ATTEMPTS, say=None, stream=None) -> list:
+    """The legs of a designs CSV, every row with a shape: rows without one (a design-only CSV) resolved
+    by resolve_records. InputError when no row has a valid leg."""
+    records = read_designs(path)
+    if not records:
+        raise InputError(f"--designs: {path} has no rows")
+    if not needs_solving(records):
+        return records
+    good, failed = resolve_records(records, str(path), seed, attempts, say, stream)
+    if not good:
+        raise InputError(f"--designs: {path}: none of its {len(records)} row(s) has a valid leg "
+                         f"({len(failed)} without one, each named above)")
+    return good

@@ -32,7 +32,8 @@ def _register_model_commands(simsub) -> None:
     p = simsub.add_parser("export", help="write the robot as MJCF (plain MuJoCo loads it)",
                           description="Compile the robot for one leg design and write MJCF XML.")
     _leg_arguments(p)
-    p.add_argument("--out", required=True, help="output .xml file")
+    p.add_argument("--out", required=True, help="output .xml file (its folder must exist, unless --parents)")
+    p.add_argument("--parents", action="store_true", help="create the folders of --out that are missing (as mkdir -p)")
     p.set_defaults(func=_export)
 
     p = simsub.add_parser("view", help="interactive viewer with a scripted trot (needs a display)")
@@ -114,7 +115,7 @@ def _gait(args):
 def _export(args) -> int:
     from laminate.fileio import atomic_write, ensure_writable_file
 
-    out = ensure_writable_file(args.out)
+    out = ensure_writable_file(args.out, parents=args.parents)
     resolved = resolve_leg(args, allow_invalid=args.allow_invalid)
     import mujoco
 

@@ -14,7 +14,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from laminate.design import DESIGN_FIELDS, Design, LegRecord, Shape, paper_design_space, read_csv
+from laminate.design import DESIGN_FIELDS, Design, LegRecord, Shape, paper_design_space
 from laminate.errors import InputError
 from laminate.leg import Leg, evaluate
 
@@ -119,7 +119,10 @@ class DesignSet:
 
     @classmethod
     def from_csv(cls, path: str | Path, **kw) -> "DesignSet":
-        return cls.from_records(read_csv(path), **kw)
+        """From a designs CSV; rows without a shape (a design-only CSV) go through the leg resolver."""
+        from laminate.resolve import read_design_set
+
+        return cls.from_records(read_design_set(path), **kw)
 
     @classmethod
     def example(cls, count: int | None = None, **kw) -> "DesignSet":
@@ -162,8 +165,10 @@ class DesignSet:
             if not count.isdigit():
                 raise InputError(f"designs: expected space:N with N a whole number, got {spec!r}")
             return cls.space(int(count))
-        if not Path(text).expanduser().is_file():
-            raise InputError(f"designs: expected a designs CSV file, 'space' or 'space:N', got {spec!r}")
+        path = Path(text).expanduser()
+        if not path.is_file():
+            what = "is a folder" if path.is_dir() else "does not exist"
+            raise InputError(f"designs: {text} {what}; expected a designs CSV file, 'space' or 'space:N'")
         return cls.from_csv(Path(text).expanduser())
 
 
