@@ -99,3 +99,29 @@ def test_bad_input_is_one_line(tmp_path, args, field):
     assert r.returncode == 2, (r.stdout, r.stderr)
     lines = r.stderr.strip().splitlines()
     assert "Traceback" not in r.stderr and field in lines[-1], r.stderr
+    assert not (tmp_path / "o").exists()  # bad input leaves no folder behind
+
+
+def test_a_design_only_csv_on_two_legs(tmp_path):
+    """The five design columns alone: one leg of the shipped grid (its stored shape) and one between
+    grid points (solved, warm-started from its neighbours), each resolved once, then evaluated."""
+    from laminate.design import find_record, paper_design_space, read_csv
+    from laminate.leg import evaluate
+
+    designs = tmp_path / "five.csv"
+    designs.write_text("travel_offset,travel_length,input_range,parallel_stiffness,series_stiffness\n"
+                       "0.06,0.04,0.9,0.0,0.8\n0.05,0.03,0.6,0.1,1.0\n")
+    out = tmp_path / "run"
+    r = legs("pipeline", "--out", out, "--designs", designs, "--vx-cells", 0, 1, "--wz-cells", 0, 0,
+             "--episodes", 8, "--no-fab")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "resolving the legs of design-only rows 2/2" in r.stderr
+    rows = read_csv(out / "designs.csv")  # the resolved set, beside the outputs
+    assert [tuple(x.design.as_array()) for x in rows] == [(0.06, 0.04, 0.9, 0.0, 0.8), (0.05, 0.03, 0.6, 0.1, 1.0)]
+    assert rows[0].shape == find_record(paper_design_space(), rows[0].design.as_array()).shape
+    assert evaluate(rows[1].design, rows[1].shape).valid
+    from curate.cells import read_cells
+
+    evaluated = {tuple(c.design) for c in read_cells(out / "eval" / "eval_cells.csv")}
+    assert evaluated == {(0.06, 0.04, 0.9, 0.0, 0.8), (0.05, 0.03, 0.6, 0.1, 1.0)}
+    assert (out / "index.html").is_file()
