@@ -101,3 +101,17 @@ def test_a_stopped_pipeline_prints_its_resume_command(tmp_path, sig):
     assert tail[1] == "legs " + " ".join(args) + " --resume", text
     assert "Traceback" not in text
     assert (out / "eval" / "eval_journal.jsonl").exists()
+
+
+def test_the_lock_refusal_names_the_holders_whole_command(legs, tmp_path):
+    import shlex
+
+    from laminate.fileio import hold_run_folder
+
+    designs = tmp_path / "one.csv"
+    designs.write_text(HEADER + ON_GRID + "\n")
+    out = tmp_path / "run"
+    holder = shlex.join(["legs", "pipeline", "--out", str(out), "--designs", str(designs)])
+    with hold_run_folder(out, holder):
+        r = legs("pipeline", "--out", out, "--designs", designs)
+    _one_error_line(r, "is in use by pid", f"({holder},")
