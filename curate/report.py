@@ -28,10 +28,10 @@ main{padding:8px 32px 40px 32px;max-width:1500px}
 section{margin-top:26px} h2{font-size:20px;border-bottom:2px solid #dde;padding-bottom:4px}
 .cards{display:flex;flex-wrap:wrap;gap:16px}
 .card{background:#fff;border-radius:8px;border-top:6px solid var(--c);box-shadow:0 1px 3px #0002;
-      padding:12px 14px;flex:1 1 400px;max-width:520px;box-sizing:border-box}
+      padding:12px 14px;flex:1 1 440px;max-width:660px;box-sizing:border-box}
 .card h3{margin:0 0 4px 0;color:var(--c);font-size:17px} .card .why{font-size:13px;color:#444;margin:4px 0 8px 0}
 .card .body{display:flex;gap:10px} .card img{width:190px;height:auto;border:1px solid #eee;border-radius:4px;align-self:flex-start}
-.kv{border-collapse:collapse;font-size:12px} .kv td{padding:1px 6px 1px 0} .kv td:first-child{color:#666}
+.kv{border-collapse:collapse;font-size:12px} .kv td{padding:1px 6px 1px 0;vertical-align:top} .kv td:first-child{color:#666;min-width:150px}
 pre{background:#f0f2f5;border-radius:4px;padding:6px 8px;font-size:11px;white-space:pre-wrap;word-break:normal;overflow-wrap:normal;
     overflow-x:auto;margin:4px 0}
 .same{background:#fff3cd;border-radius:4px;padding:3px 6px;font-size:12.5px;margin:4px 0}
@@ -138,8 +138,9 @@ def _card(out: Path, name: str, entry: dict, legs: dict, fab: dict | None) -> st
     source = f'<div class="small">Leg shape: {_e(info.get("source", "?"))}</div>' if info else ""
     title = ROLE_TITLES.get(name, name.replace("_", " "))
     same = [n for n, i in legs.items() if n != name and i["design"] == entry["design"]]
-    also = (f'<div class="same">One leg, {len(same) + 1} picks: {_e(group_label([name] + same))} '
-            f'(the same design; its figures carry all {len(same) + 1} names on one marker)</div>') if same else ""
+    count = len(same) + 1
+    also = (f'<div class="same">One leg, {count} picks: {_e(group_label([name] + same))} (the same design; '
+            f'the figures carry {"both" if count == 2 else f"all {count}"} names on one marker)</div>') if same else ""
     cmds = _commands(name, info["row"], fab) if info else ""
     return (f'<div class="card" id="card-{_e(name)}" style="--c:{colour(name)}"><h3>{_e(title)}</h3>'
             f'{also}<div class="why">{_e(entry["why"])}</div><div class="body">{img}<table class="kv">{kv}</table></div>'
@@ -245,7 +246,7 @@ whose fastest kept cell is 0.4 m/s can score m_vx = 2 m/s); each card shows its 
 <div class="cards">{niche}</div></section>
 {user_html}
 <section id="trends"><h2>Trends</h2>{trends}
-{_figure(out, "fig7_trends", "Metrics against the derived design parameters: mean per bin (line), full range (band), top set (dots), standouts (x).", "fig7")}
+{_figure(out, "fig7_trends", "Metrics against the derived design parameters: every design (grey), mean per bin (line) and full range (band), or the mean and range per value where a parameter has too few values for a band; top set (dots), standouts (rings; standouts of one design share a ring and a label).", "fig7")}
 <p class="small">Rank correlations (Spearman ρ) and where the mean is best, for every pair:</p>{_correlations(t)}
 </section>
 <section id="fig6"><h2>Feasible command spaces</h2>
@@ -253,7 +254,7 @@ whose fastest kept cell is 0.4 m/s can score m_vx = 2 m/s); each card shows its 
 </section>
 <section id="fig9"><h2>Per commanded speed</h2>{_figure(out, "fig9_per_vx", fig9_caption, "fig9img")}
 {table5}</section>
-<section id="fig5"><h2>The design space</h2>{_figure(out, "fig5_space", "Every evaluated design projected on pairs of design parameters (where designs share a point, the best one is drawn on top), coloured by m_vx.", "fig5img")}</section>
+<section id="fig5"><h2>The design space</h2>{_figure(out, "fig5_space", "Every evaluated design projected on pairs of design parameters (where designs share a point, the best one is drawn on top), coloured by m_vx; the picks as rings (picks of one design share a ring and a label; picks that share a point of a plane are concentric rings).", "fig5img")}</section>
 <section id="table"><h2>All designs</h2><p class="small">Click a column to sort. Highlighted rows are selected designs.
 The same numbers are in metrics.csv.</p>{_metrics_table(out, flat)}</section>
 <section><h2>Files</h2><p class="small">metrics.csv, kept_cells.csv, selection.json, trends.json, selected_legs.csv/json,

@@ -91,7 +91,7 @@ def test_the_curation_has_coinciding_picks(coinciding):
     assert sel["vx"]["design"] == sel["wz"]["design"]
     assert sel["niche"]["longest_travel"]["design"] == sel["niche"]["stiffest_series"]["design"]
     page = (out / "report.html").read_text()
-    assert "One leg, 2 picks: d_vx = d_wz" in page
+    assert "One leg, 2 picks: d_vx = d_wz (the same design; the figures carry both names" in page
     assert "7 picks, 5 distinct legs: d_vx = d_wz; longest travel = stiffest series are one design each." in page
 
 
