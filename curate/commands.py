@@ -74,6 +74,12 @@ def _run_eval(args) -> int:
                             full=args.full, seed=args.seed, num_envs=args.envs, **early)
     from laminate.fileio import hold_run_folder
 
+    from laminate.errors import InputError
+
+    from curate.evaluate import JOURNAL
+
+    if args.resume and not (Path(args.out) / JOURNAL).is_file():
+        raise InputError(f"--resume: {args.out} holds no evaluation to continue (no {JOURNAL}); start without --resume")
     policy = load_policy(args.policy)
     pairs = design_pairs(args.designs)
     import shlex

@@ -341,4 +341,5 @@ def run_pipeline(out_dir: str | Path, opts: PipelineOptions = PipelineOptions(),
     return Pipeline(out, say).run(stages)
 
 
-__all__ = ["PipelineOptions", "run_pipeline", "check_designs", "discard_unstarted", "index_html", "local_links", "DEFAULT_DESIGNS", "STAGES"]
+__all__ = ["PipelineOptions", "run_pipeline", "check_designs", "discard_unstarted", "index_html", "local_links",
+           "DEFAULT_DESIGNS", "STAGES"]

@@ -115,3 +115,10 @@ def test_the_lock_refusal_names_the_holders_whole_command(legs, tmp_path):
     with hold_run_folder(out, holder):
         r = legs("pipeline", "--out", out, "--designs", designs)
     _one_error_line(r, "is in use by pid", f"({holder},")
+
+
+def test_eval_resume_with_nothing_to_resume_is_refused(legs, tmp_path):
+    out = tmp_path / "fresh"
+    r = legs("eval", "shipped", "--designs", "space:1", "--out", out, "--resume")
+    _one_error_line(r, "--resume", "holds no evaluation to continue")
+    assert not out.exists()
