@@ -225,7 +225,7 @@ def metric_trends(columns: dict, bins: dict, tops: dict, standouts: dict):
                 values = np.unique(x_all[np.isfinite(x_all)])
                 ax.text(0.02, 0.97, f"{values.size} distinct value(s), {len(centre)} with ≥ 3 designs:\n"
                         "mean and range per value, no band", transform=ax.transAxes, fontsize=6.5, va="top",
-                        color="0.25")
+                        color="0.25", zorder=5, bbox=dict(facecolor="white", alpha=0.75, edgecolor="none", pad=1.5))
             top = np.asarray(tops.get(m, []), dtype=int)
             role = metric_role[m]
             if top.size:

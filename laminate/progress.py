@@ -34,6 +34,7 @@ class ProgressLine:
         self.tty = is_terminal(self.stream)
         self._last = -float("inf")
         self._step = -1  # the last tenth of the work a log line was written at
+        self._shown = None  # the last line written
         self._width = 0
         self._open = False  # a terminal line without its newline yet
 
@@ -53,6 +54,9 @@ class ProgressLine:
         """Show `line` if it is due (always when `final`); `fraction` (0..1): how much of the work is done."""
         if not final and not self.due(fraction):
             return
+        if final and not self.tty and line == self._shown:  # a log already has this line
+            return
+        self._shown = line
         self._last = time.perf_counter()
         if fraction is not None:
             self._step = max(self._step, self._tenth(fraction))
