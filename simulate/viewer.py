@@ -209,14 +209,14 @@ class FrameProgress:
         if self.first is None:
             self.first = (now, done)
         final = done >= total
-        if not final and not self.line.due():
+        if not final and not self.line.due(done / max(total, 1)):
             return
         from laminate.progress import eta_text
 
         elapsed, counted = now - self.first[0], done - self.first[1]
         rate = f"{counted / elapsed:5.1f} frames/s" if counted > 0 and elapsed > 0 else "? frames/s"
         self.line.show(f"video: frame {done}/{total} | {rate} | {eta_text(counted, total - self.first[1], elapsed)}",
-                       final=final)
+                       final=final, fraction=done / max(total, 1))
 
     def end(self) -> None:
         self.line.end()
