@@ -122,3 +122,18 @@ def test_eval_resume_with_nothing_to_resume_is_refused(legs, tmp_path):
     r = legs("eval", "shipped", "--designs", "space:1", "--out", out, "--resume")
     _one_error_line(r, "--resume", "holds no evaluation to continue")
     assert not out.exists()
+
+
+def test_eval_of_a_design_only_csv_writes_the_resolved_set(legs, tmp_path):
+    from laminate.design import read_csv
+
+    designs = tmp_path / "five.csv"
+    designs.write_text(HEADER + OFF_GRID + "\n" + NO_LEG + "\n")
+    out = tmp_path / "eval"
+    r = legs("eval", "shipped", "--designs", designs, "--out", out, "--vx-cells", 0, 0, "--wz-cells", 0, 0,
+             "--episodes", 6)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert f"{designs}: row 1 left out: no valid leg found" in r.stderr
+    rows = read_csv(out / "resolved_designs.csv")
+    assert [tuple(x.design.as_array()) for x in rows] == [(0.05, 0.03, 0.6, 0.1, 1.0)]
+    assert (out / "eval_cells.csv").is_file()
