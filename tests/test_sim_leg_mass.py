@@ -3,7 +3,6 @@ screws and nuts, foot tape, each on the body it is fixed to; no silent fallback 
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 import pytest
 
