@@ -33,22 +33,23 @@ def read_metrics(run_dir: str | Path) -> list[dict]:
     return rows
 
 
-def read_walks(run_dir: str | Path, until: int | None = None) -> list[dict]:
-    """The run's walking checks (walks.jsonl, written with walk_check_every > 0); [] when none."""
-    path = Path(run_dir) / "walks.jsonl"
+def _read_checks(run_dir: str | Path, name: str, until: int | None) -> list[dict]:
+    """The records of a run's check log `name` up to update `until`; [] when the run has none."""
+    path = Path(run_dir) / name
     if not path.exists():
         return []
     rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     return [r for r in rows if until is None or r["update"] <= until]
+
+
+def read_walks(run_dir: str | Path, until: int | None = None) -> list[dict]:
+    """The run's walking checks (walks.jsonl, written with walk_check_every > 0); [] when none."""
+    return _read_checks(run_dir, "walks.jsonl", until)
 
 
 def read_evals(run_dir: str | Path, until: int | None = None) -> list[dict]:
     """The run's evaluation-protocol checks (evals.jsonl, written with eval_check_every > 0); [] when none."""
-    path = Path(run_dir) / "evals.jsonl"
-    if not path.exists():
-        return []
-    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-    return [r for r in rows if until is None or r["update"] <= until]
+    return _read_checks(run_dir, "evals.jsonl", until)
 
 
 def _plot_evals(ax, evals: list[dict], total_samples: float) -> None:
