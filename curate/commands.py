@@ -68,7 +68,7 @@ def cmd_eval(args) -> int:
 
     from curate.evaluate import EvalSettings, design_pairs, evaluate, format_summary, load_policy
 
-    from .designset import RESOLVED_DESIGNS, design_only, write_pairs
+    from laminate.design_sets import RESOLVED_DESIGNS, design_only, write_pairs
 
     early = {k: v for k, v in (("min_episodes", args.min_episodes), ("max_episodes", args.max_episodes),
                                ("alpha", args.alpha), ("agree_z", args.agree_z), ("cot_rel_error", args.cot_error))

@@ -218,6 +218,7 @@ class Trainer:
             self.obs = _to_tensor(obs, self.device)
             self.critic_obs = self._critic_input(self.obs)
             atomic_write(self.out_dir / "config.json", config.to_json())
+            self._write_resolved_designs()
 
         self.writer = None
         if tensorboard:
@@ -255,6 +256,15 @@ class Trainer:
             print(f"legs train: rewards normalised from here on; return std {self.reward_norm.std:.3f} measured over "
                   f"{steps} steps, the critic rescaled to it", flush=True,
                   file=sys.stdout if self.console == "stdout" else self.console)
+
+    def _write_resolved_designs(self) -> None:
+        """A design-only designs CSV trains on the legs laminate.resolve gave its rows: written beside the
+        run (RUN/resolved_designs.csv) so the run says which legs it trained on."""
+        from laminate.design_sets import RESOLVED_DESIGNS, design_only, write_pairs
+        if self.config.task == "locomotion" and design_only(self.config.designs):
+            legs = self.env.design_set.legs
+            write_pairs(self.out_dir / RESOLVED_DESIGNS,
+                        [(leg.design.as_array(), leg.shape.as_array()) for leg in legs])
 
     def _critic_input(self, obs: torch.Tensor, privileged=None) -> torch.Tensor | None:
         """The asymmetric critic's input (observation, then the env's privileged state now, or the given

@@ -137,3 +137,20 @@ def test_eval_of_a_design_only_csv_writes_the_resolved_set(legs, tmp_path):
     rows = read_csv(out / "resolved_designs.csv")
     assert [tuple(x.design.as_array()) for x in rows] == [(0.05, 0.03, 0.6, 0.1, 1.0)]
     assert (out / "eval_cells.csv").is_file()
+
+
+def test_training_on_a_design_only_csv_writes_the_resolved_set(tmp_path):
+    """`legs train --set designs=five.csv`: the run folder says which legs its rows were resolved to."""
+    from laminate.design import read_csv
+    from learn.config import TrainConfig
+    from learn.train import Trainer
+
+    designs = tmp_path / "five.csv"
+    designs.write_text(HEADER + ON_GRID + "\n" + OFF_GRID + "\n")
+    cfg = TrainConfig(task="locomotion", designs=str(designs), num_envs=2, num_steps=4, max_updates=1, num_minibatches=2,
+                      hidden_sizes=(8,), num_delegates=1, torch_threads=1)
+    t = Trainer(cfg, tmp_path / "run", console=None, tensorboard=False)
+    t.close()
+    rows = read_csv(tmp_path / "run" / "resolved_designs.csv")
+    assert [tuple(x.design.as_array()) for x in rows] == [(0.06, 0.04, 0.9, 0.0, 0.8), (0.05, 0.03, 0.6, 0.1, 1.0)]
+    assert all(x.shape is not None for x in rows)

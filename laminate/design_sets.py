@@ -1,5 +1,5 @@
-"""Design sets as the curate commands take them: 'space', 'space:N' or a designs CSV, whose rows may
-be design-only (the five design columns; laminate.resolve gives each its leg)."""
+"""Design sets as the commands take them: 'space', 'space:N' or a designs CSV, whose rows may be
+design-only (the five design columns; laminate.resolve gives each its leg)."""
 
 from __future__ import annotations
 
