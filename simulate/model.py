@@ -17,17 +17,20 @@ joint turns about femur-local -y, so a positive angle is counter-clockwise in th
   hip  q > 0  swings the foot toward leg-frame +x: forward for rear legs, backward for front.
 The model's reference pose (qpos0) is keyframe 0 of the leg model (knee input 0, extended).
 
-Bodies of one leg (prefix fl_, fr_, rl_, rr_); part masses and inertias come from
-laminate.mass.leg_mass_properties (the real cut outlines; `mass_source(model)` says so) or,
-where that cannot lay a leg out, a box approximation:
+Bodies of one leg (prefix fl_, fr_, rl_, rr_); part masses and inertias come from the real cut
+outlines (laminate.parts, laminate.mass) plus the printed parts, screws and foot tape
+(simulate.leg_hardware), or, for a leg laminate.parts refuses, a box approximation
+(`mass_source(model)` says which):
   femur       hip joint "<leg>_hip" (actuated, unlimited). Femur plate and knee servo
-              (both outboard of the laminate: the servo sits flush on the plate), ground
+              (both inboard of the laminate, toward the body: the plate is bolted to the hip
+              servo's horn, the knee servo sits flush on the plate), ground
               link a-d and the parallel spring's base a-h.
   input       knee joint "<leg>_knee" (actuated), range [0, input_range]. Input link a-f.
   crank       hinge "<leg>_series" on the knee axis, stiffness = leg.series_spring_stiffness
               (springref 0); link a-b and the series spring's tail a-j (screwed to the crank).
-  coupler     hinge "<leg>_coupler" at b; links b-c and b-e, foot sphere "<leg>_foot" whose
-              lowest point is e (site "<leg>_foot_site" is e itself).
+  coupler     hinge "<leg>_coupler" at b; links b-c and b-e, foot "<leg>_foot": the strip's last
+              foot_length_m, a box as wide and thick as the strip with its end face centred on e
+              (or a sphere whose lowest point is e; site "<leg>_foot_site" is e itself).
   rocker      hinge "<leg>_rocker" at d, with end stops where the four-bar's transmission
               angle falls to RobotConfig.stop_transmission_deg (the series spring lets the
               crank pass the knee's range; the stops keep it off the dead points); closed to
@@ -59,6 +62,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields, replace
+from functools import lru_cache
 from typing import Sequence
 
 import mujoco
@@ -67,6 +71,7 @@ import numpy as np
 from laminate.errors import InputError
 from laminate.leg import Leg
 
+from .leg_hardware import HARDWARE_LINK
 from .layout import (BODY_NAME, FLOOR_NAME, IMU_SITE, JOINT_NAMES, LEG_NAMES, ROOT_JOINT, foot_name,
                      sensor_names)
 from .servo import SERVO_NOMINAL, ServoParams
@@ -90,8 +95,8 @@ HIP_POSITIONS = {"fl": (0.065, 0.0425, 0.0), "fr": (0.065, -0.0425, 0.0),
 KNEE_SERVO_SIZE = (0.034, 0.023, 0.020)  # along the femur, along the axis, across
 KNEE_SERVO_MASS_KG = 0.0345
 KNEE_SERVO_OFFSET_M = 0.0075  # servo centre from the knee axis, toward the hip
-KNEE_SERVO_LATERAL_M = 0.028  # outboard of the leg's mid-plane (assumption: see README_contract)
-FEMUR_PLATE_LATERAL_M = 0.01565  # outboard too: the knee servo sits flush on the plate
+KNEE_SERVO_LATERAL_M = 0.028  # inboard of the leg's mid-plane (docs/robot-and-simulation.md: why)
+FEMUR_PLATE_LATERAL_M = 0.01565  # inboard too: bolted to the hip horn, the knee servo flush on it
 FEMUR_PLATE_WIDTH_M = 0.016
 STAND_HEIGHT_M = 0.4  # body height with RobotConfig(fixed_body=True)
 PHANTOM_MASS_KG = 1e-6  # inert parallel-spring links of legs without one
@@ -119,7 +124,9 @@ class RobotConfig:
     solref_timeconst_s: float = 0.004  # contacts, joint friction and limits, equalities
     solref_dampratio: float = 1.0
     equality_solimp: tuple = (0.999, 0.9999, 0.001)  # stiff loops (connect residual < 0.5 mm)
-    foot_radius_m: float = 0.005
+    foot: str = "box"  # "box": the coupler strip's own end, as cut; "sphere": a ball (the older model)
+    foot_length_m: float = 0.005  # box foot: how much of the strip's end, back from e, is the foot geom
+    foot_radius_m: float = 0.005  # sphere foot only
     hip_ctrl_range_rad: float = math.pi  # servo position range about its centre
     knee_ctrl_margin_rad: float = 0.5  # desired knee angles allowed beyond [0, input_range]
     # The laminate's passive hinges. Undamped and frictionless, the series spring and the light
@@ -130,7 +137,9 @@ class RobotConfig:
     series_damping_s: float = 0.0  # series flexure damping = this x its stiffness
     parallel_damping_nms: float = 0.0
     pin_damping_nms: float = 0.0  # coupler, rocker, ps_coupler hinges
-    pin_friction_nm: float = 5e-3  # series, coupler and rocker hinges (the servo's is 22 mN·m)
+    # series, coupler and rocker hinges (the servo's is 22 mN·m); costs ~27 mJ per stride walking, and
+    # nothing cheaper keeps the loops closed (docs/robot-and-simulation.md, bench_pin_friction.py)
+    pin_friction_nm: float = 5e-3
     passive_armature_kgm2: float = 2e-6  # passive hinges; 0.4 % of the servo's reflected inertia
     stop_transmission_deg: float = 25.0  # rocker end stops, before the four-bar's dead points
     fixed_body: bool = False  # test stand: no free joint, body fixed STAND_HEIGHT_M up, feet in the air
@@ -145,7 +154,9 @@ class RobotConfig:
             raise InputError(f"config terrain: expected TerrainConfig, got {type(self.terrain).__name__}")
         if self.integrator not in ("implicitfast", "implicit", "euler", "rk4"):
             raise InputError(f"config integrator: unknown {self.integrator!r}")
-        for name in ("timestep_s", "solref_timeconst_s", "solref_dampratio", "foot_radius_m"):
+        if self.foot not in ("box", "sphere"):
+            raise InputError(f"config foot: must be 'box' or 'sphere', got {self.foot!r}")
+        for name in ("timestep_s", "solref_timeconst_s", "solref_dampratio", "foot_radius_m", "foot_length_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InputError(f"config {name}: must be a number > 0, got {v!r}")
@@ -213,6 +224,8 @@ def combine(parts: Sequence[Part]) -> tuple[float, np.ndarray, np.ndarray]:
 PART_BODY = {"femur": "femur", "a-d": "femur", "a-h": "femur", "a-f": "input", "a-j": "crank",
              "a-b": "crank", "b-c": "coupler", "b-e": "coupler", "c-e": "coupler", "c-d": "rocker",
              "f-g": "ps_coupler", "g-h": "ps_link"}
+# ...and each part simulate.leg_hardware adds (printed parts, screws, tape), by the link it is fixed to.
+PART_BODY.update({name: PART_BODY[link] for name, link in HARDWARE_LINK.items()})
 
 
 def _box_leg_parts(leg: Leg) -> dict:
@@ -220,7 +233,7 @@ def _box_leg_parts(leg: Leg) -> dict:
 
     Strips stand edge-on (15 mm wide laterally, their thickness in the sagittal plane): rigid
     links laminate + stiffener, spring links the laminate only, as long as the pivot distance
-    plus one thickness; the femur plate lies flat, 16 mm x 1.7 mm, outboard at 15.65 mm.
+    plus one thickness; the femur plate lies flat, 16 mm x 1.7 mm, 15.65 mm to the servo side.
     """
     c = leg.constants
     w = c.spring_width_m
@@ -257,12 +270,15 @@ _MASS_CACHE_SIZE = 1024
 
 
 def leg_mass_parts(leg: Leg) -> tuple[dict, str]:
-    """({part name: Part in the leg frame, z lateral from the mid-plane, outboard +}, source).
+    """({part name: Part in the leg frame, z lateral from the mid-plane, + toward the servos}, source).
 
-    Source "laminate.mass": the real cut outlines (laminate.mass.leg_mass_properties). Where
-    that module is missing or cannot make the parts of this leg, source "box": `_box_leg_parts`.
-    The knee servo is not a leg part; `_add_leg` adds it (docs/robot-and-simulation.md). Cached per
-    (design, shape, constants): the outlines take ~0.3 s per leg.
+    Source "laminate.mass": the real cut outlines (laminate.parts laid out, laminate.mass.combine per
+    link) plus the printed parts of this leg, its screws and the foot tape (simulate.leg_hardware).
+    Source "box": laminate.parts refuses to lay this leg out (InputError, e.g. a series spring longer
+    than its crank: nothing to screw its tail onto), so the strips are `_box_leg_parts` and the
+    hardware `_box_hardware` (a cut leg's, moved to this leg's joints). The knee servo is not a leg
+    part; `_add_leg` adds it (docs/robot-and-simulation.md). Cached per (design, shape, constants):
+    the outlines and solids take ~0.5 s per leg.
     """
     key = (leg.design, leg.shape, leg.constants)
     hit = _MASS_CACHE.get(key)
@@ -273,27 +289,66 @@ def leg_mass_parts(leg: Leg) -> tuple[dict, str]:
     return hit
 
 
+def _part_from(name: str, p, mid: float) -> Part:
+    return Part(name, float(p.mass_kg), np.array(p.com_m, dtype=float) - np.array([0.0, 0.0, mid]),
+                np.array(p.inertia_kg_m2, dtype=float))
+
+
 def _leg_mass_parts_uncached(leg: Leg) -> tuple[dict, str]:
+    from laminate import mass as lam_mass
+    from laminate.parts import PartsConfig, leg_parts
+
+    from .leg_hardware import hardware_mass_properties
+
     try:
-        from laminate import mass as lam_mass
-        props = lam_mass.leg_mass_properties(leg)
-        mid = float(getattr(lam_mass, "LAMINATE_MID_PLANE_Z_M", leg.constants.spring_width_m / 2))
-        out = {}
-        for name, p in props.items():
-            if name not in PART_BODY:
-                raise KeyError(name)
-            com = np.array(p.com_m, dtype=float) - np.array([0.0, 0.0, mid])
-            out[name] = Part(name, float(p.mass_kg), com, np.array(p.inertia_kg_m2, dtype=float))
-        if "femur" not in out or sum(p.mass_kg for p in out.values()) <= 0:
-            raise KeyError("femur")
-        return out, "laminate.mass"
-    except (ImportError, AttributeError, KeyError, TypeError, ValueError):
-        # ValueError covers InputError: laminate.mass cannot lay out this leg's parts.
-        return _box_leg_parts(leg), "box"
+        lp = leg_parts(leg, None, PartsConfig())
+    except InputError:
+        # The cut file refuses this leg (it says why to `legs fab`); simulate it from boxes.
+        return {**_box_leg_parts(leg), **_box_hardware(leg)}, "box"
+    mid = lam_mass.LAMINATE_MID_PLANE_Z_M
+    out = {name: _part_from(name, lam_mass.combine(slabs), mid) for name, slabs in lp.bodies().items()}
+    unknown = sorted(set(out) - set(PART_BODY))
+    if unknown or "femur" not in out:
+        raise InputError(f"leg {leg.design.as_dict()}: laminate.parts gave bodies {sorted(out)}; "
+                         f"the model knows {sorted(PART_BODY)}")
+    out.update({name: _part_from(name, p, mid) for name, p in hardware_mass_properties(lp).items()})
+    return out, "laminate.mass"
+
+
+@lru_cache(maxsize=1)
+def _reference_hardware() -> tuple:
+    """(leg, its hardware parts) of the first paper-space leg that can be cut: `_box_hardware`'s source."""
+    from laminate.design import paper_design_space
+    from laminate.leg import evaluate
+
+    for rec in paper_design_space():
+        leg = evaluate(rec.design, rec.shape)
+        parts, source = leg_mass_parts(leg)
+        if source == "laminate.mass":
+            return leg, {k: v for k, v in parts.items() if k in HARDWARE_ANCHOR}
+    raise InputError("no leg of the paper's design space can be cut")
+
+
+# Where `_box_hardware` moves each of the reference leg's parts: the joint it sits next to.
+HARDWARE_ANCHOR = {"hip_adapter": "o", "knee_bracket": "a", "knee_horn_adapter": "a", "foot_cap": "e",
+                   "screws_femur": "a", "screws_input": "a", "screws_crank": "b", "screws_coupler": "e",
+                   "foot_tape": "e"}
+
+
+def _box_hardware(leg: Leg) -> dict:
+    """The printed parts, screws and tape of a leg that cannot be cut: a cut reference leg's, each
+    moved by the offset between the two legs' joint it sits next to (HARDWARE_ANCHOR)."""
+    ref, parts = _reference_hardware()
+
+    def joint(lg, n):
+        return np.append(np.asarray(lg.hip if n == "o" else lg.points[n][0], dtype=float), 0.0)
+
+    return {k: Part(k, p.mass_kg, p.com + joint(leg, HARDWARE_ANCHOR[k]) - joint(ref, HARDWARE_ANCHOR[k]), p.inertia)
+            for k, p in parts.items()}
 
 
 def link_mass_table(leg: Leg) -> dict:
-    """Mass (kg) of every leg part by name (no knee servo)."""
+    """Mass (kg) of every leg part by name: laminate links, printed parts, screws, foot tape (no knee servo)."""
     return {k: p.mass_kg for k, p in leg_mass_parts(leg)[0].items()}
 
 
@@ -312,21 +367,21 @@ class _LegGeometry:
 
     pts: dict  # name -> (3,)
     real_parallel: bool
-    outboard: float  # +1 / -1: femur-local y of the outboard side
+    side: float  # +1 / -1: femur-local y of the side the femur plate and servos are on (inboard)
 
     def v(self, name: str) -> np.ndarray:
         return self.pts[name]
 
     def to_local(self, p_leg3: np.ndarray, hip: np.ndarray) -> np.ndarray:
-        """Leg frame (x, y, z lateral outboard) -> femur-local (x - o_x, outboard * z, y - o_y)."""
-        return np.array([p_leg3[0] - hip[0], self.outboard * p_leg3[2], p_leg3[1] - hip[1]])
+        """Leg frame (x, y, z lateral toward the servos) -> femur-local (x - o_x, side * z, y - o_y)."""
+        return np.array([p_leg3[0] - hip[0], self.side * p_leg3[2], p_leg3[1] - hip[1]])
 
     def inertia_to_local(self, inertia: np.ndarray) -> np.ndarray:
-        P = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, self.outboard], [0.0, 1.0, 0.0]])
+        P = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, self.side], [0.0, 1.0, 0.0]])
         return P @ inertia @ P.T
 
 
-def _leg_geometry(leg: Leg, outboard: float) -> _LegGeometry:
+def _leg_geometry(leg: Leg, side: float) -> _LegGeometry:
     o = np.asarray(leg.hip)
     pts = {n: np.array([p[0][0] - o[0], 0.0, p[0][1] - o[1]]) for n, p in leg.points.items()}
     pts["o"] = np.zeros(3)
@@ -335,7 +390,7 @@ def _leg_geometry(leg: Leg, outboard: float) -> _LegGeometry:
         a, f = pts["a"], pts["f"]
         pts["h"] = a.copy()
         pts["g"] = a + _rot_y(-math.radians(60.0)) @ (f - a)
-    return _LegGeometry(pts=pts, real_parallel=leg.has_parallel_spring, outboard=outboard)
+    return _LegGeometry(pts=pts, real_parallel=leg.has_parallel_spring, side=side)
 
 
 def _link_box(p0: np.ndarray, p1: np.ndarray, inplane: float, lateral: float, trim_end: float = 0.0):
@@ -471,7 +526,8 @@ def _add_leg(spec: mujoco.MjSpec, body, name: str, leg: Leg, config: RobotConfig
     hip_y = HIP_POSITIONS[name][1]
     # Femur-local y of the side away from the body (front femur frames are turned 180 deg).
     outboard = math.copysign(1.0, hip_y) * (-1.0 if front else 1.0)
-    geo = _leg_geometry(leg, outboard)
+    side = -outboard  # femur plate, knee servo and printed parts: inboard, toward the body
+    geo = _leg_geometry(leg, side)
     v = geo.v
     quat = [0.0, 0.0, 0.0, 1.0] if front else [1.0, 0.0, 0.0, 0.0]
     bit = LEG_BIT[name]
@@ -488,10 +544,10 @@ def _add_leg(spec: mujoco.MjSpec, body, name: str, leg: Leg, config: RobotConfig
     for pname, p in parts.items():
         by_body[PART_BODY[pname]].append(
             Part(pname, p.mass_kg, geo.to_local(p.com, hip), geo.inertia_to_local(p.inertia)))
-    # Knee servo, carried by the femur: centre 7.5 mm from the knee toward the hip, outboard.
+    # Knee servo, carried by the femur: centre 7.5 mm from the knee toward the hip, inboard.
     a = v("a")
     knee_dir = -a / max(float(np.linalg.norm(a)), 1e-9)
-    servo_centre = a + knee_dir * KNEE_SERVO_OFFSET_M + np.array([0.0, outboard * KNEE_SERVO_LATERAL_M, 0.0])
+    servo_centre = a + knee_dir * KNEE_SERVO_OFFSET_M + np.array([0.0, side * KNEE_SERVO_LATERAL_M, 0.0])
     servo_angle = -math.atan2(knee_dir[2], knee_dir[0])
     by_body["femur"].append(Part("knee_servo", KNEE_SERVO_MASS_KG, servo_centre,
                                  _box_inertia(KNEE_SERVO_MASS_KG, KNEE_SERVO_SIZE, _rot_y(servo_angle))))
@@ -531,14 +587,18 @@ def _add_leg(spec: mujoco.MjSpec, body, name: str, leg: Leg, config: RobotConfig
         j.solref_friction = solref
         return j
 
-    # Femur: origin at the hip o. Femur plate and knee servo outboard of the laminate.
+    # Femur: origin at the hip o. Femur plate and knee servo inboard of the laminate.
     o = np.zeros(3)
     femur = body.add_body(name=f"{name}_femur", pos=list(HIP_POSITIONS[name]), quat=quat)
+    # The femur never collides with the body it hangs from (the knee servo sits beside the hip servo;
+    # their boxes overlap for short femurs). MuJoCo's parent filter does this for a free body; the
+    # explicit exclude keeps it so on the test stand, whose body is welded to the world.
+    spec.add_exclude(bodyname1=BODY_NAME, bodyname2=f"{name}_femur")
     hinge(femur, f"{name}_hip", damping=servo.damping_nms_per_rad, armature=servo.armature_kgm2,
           frictionloss=servo.frictionloss_nm, limited=mujoco.mjtLimited.mjLIMITED_FALSE)
     centre, q, half = _link_box(a, o, FEMUR_PLATE_WIDTH_M, plate_t)
     half = [half[0], plate_t / 2, FEMUR_PLATE_WIDTH_M / 2]
-    centre = centre + np.array([0.0, outboard * FEMUR_PLATE_LATERAL_M, 0.0])
+    centre = centre + np.array([0.0, side * FEMUR_PLATE_LATERAL_M, 0.0])
     collide(femur.add_geom(name=f"{name}_femur_plate", type=mujoco.mjtGeom.mjGEOM_BOX, pos=centre.tolist(),
                            quat=q, size=half, mass=0.0, rgba=[0.3, 0.5, 0.3, 1.0]))
     collide(femur.add_geom(name=f"{name}_knee_servo", type=mujoco.mjtGeom.mjGEOM_BOX, pos=servo_centre.tolist(),
@@ -569,12 +629,24 @@ def _add_leg(spec: mujoco.MjSpec, body, name: str, leg: Leg, config: RobotConfig
     hinge(coupler, f"{name}_coupler", damping=config.pin_damping_nms, armature=config.passive_armature_kgm2,
           frictionloss=config.pin_friction_nm)
     link_geom(coupler, "b", "c", v("b"))
-    # The strip stops short of e; the foot (sphere, its lowest point at e when the foot path is
-    # vertical) takes every floor contact there.
-    link_geom(coupler, "b", "e", v("b"), trim=2.0 * config.foot_radius_m)
-    foot_centre = v("e") - v("b") + np.array([0.0, 0.0, config.foot_radius_m])
-    collide(coupler.add_geom(name=foot_name(name), type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=foot_centre.tolist(),
-                             size=[config.foot_radius_m, 0, 0], mass=0.0, rgba=[0.9, 0.3, 0.2, 1.0]))
+    # The foot takes every floor contact at e. Box (default): the last foot_length_m of the b-e strip
+    # itself, as wide as the laminate (w) and as thick as the link geom (rigid_t), its end face centred
+    # on e. Sphere: a ball whose lowest point is e when the foot path is vertical.
+    if config.foot == "box":
+        link_geom(coupler, "b", "e", v("b"), trim=config.foot_length_m)
+        d_be = v("e") - v("b")
+        u_be = d_be / max(float(np.linalg.norm(d_be)), 1e-12)
+        _, q_be, _ = _link_box(np.zeros(3), d_be, rigid_t, w)
+        foot = coupler.add_geom(name=foot_name(name), type=mujoco.mjtGeom.mjGEOM_BOX,
+                                pos=(d_be - u_be * config.foot_length_m / 2).tolist(), quat=q_be,
+                                size=[config.foot_length_m / 2, w / 2, rigid_t / 2], mass=0.0,
+                                rgba=[0.9, 0.3, 0.2, 1.0])
+    else:
+        link_geom(coupler, "b", "e", v("b"), trim=2.0 * config.foot_radius_m)
+        foot_centre = v("e") - v("b") + np.array([0.0, 0.0, config.foot_radius_m])
+        foot = coupler.add_geom(name=foot_name(name), type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=foot_centre.tolist(),
+                                size=[config.foot_radius_m, 0, 0], mass=0.0, rgba=[0.9, 0.3, 0.2, 1.0])
+    collide(foot)
     coupler.add_site(name=f"{name}_foot_site", pos=(v("e") - v("b")).tolist(), size=[0.002, 0, 0])
     set_inertia(coupler, "coupler", v("b"))
 
