@@ -79,7 +79,7 @@ def cmd_fab(args) -> int:
     return 0
 
 
-def stock_main(args) -> int:
+def cmd_stock(args) -> int:
     from laminate.errors import InputError
 
     from .build import build_stock_outputs, check_out_dir, write_outputs
@@ -196,7 +196,7 @@ def register(sub) -> None:
     st.add_argument("--laser", metavar="PROFILE.toml", default=None, help="laser profile naming the sheets' DXF layers")
     st.add_argument("--no-preview", action="store_true", help="skip the PNG previews")
     st.add_argument("--json", action="store_true", help="print a JSON summary instead of one line")
-    st.set_defaults(func=stock_main)
+    st.set_defaults(func=cmd_stock)
 
     q = sub.add_parser("prbm", help="PRBM stiffness, stress and safety factor of the flexible links",
                        description="Check each flexible link of a design: PRBM stiffness, root bending stress, safety "
