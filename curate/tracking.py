@@ -4,7 +4,7 @@ Reads a `legs eval` folder (eval_cells.csv) and, optionally, a reference table o
 metrics (e.g. the published policy's evaluation); gives per leg m_vx and m_wz (sums of |cell speed|
 over kept cells, curate.metrics) beside the reference, and the per-step tracking errors of the
 steady state (vx_error_mps, wz_error_radps: mean |v − v_cmd| per episode) at the cells where speed
-is lost, as the median over the legs. The README's tracking table is this module's markdown.
+is lost, as the median over the legs. The tracking table of docs/benchmarks.md is this module's markdown.
 """
 
 from __future__ import annotations
@@ -85,7 +85,7 @@ def _g(v) -> str:
 
 
 def markdown(t: dict) -> str:
-    """The per-leg table and the error table, as the README prints them."""
+    """The per-leg table and the error table, as docs/benchmarks.md prints them."""
     ref = "ref_m_vx" in t["total"]
     head = "| leg (offset, length, range, k_p, k_s) | m_vx here | " + ("m_vx published | " if ref else "") + \
         "m_wz here |" + (" m_wz published |" if ref else "")

@@ -1,5 +1,5 @@
-"""The README's flexure table for the paper's three standout legs is what the benchmark measures
-(tests/benchmarks/bench_loads.py: `legs sim loads` and the flexure check), row by row."""
+"""The flexure table for the paper's three standout legs (docs/guide.md, once the README's) is what the
+benchmark measures (tests/benchmarks/bench_loads.py: `legs sim loads` and the flexure check), row by row."""
 
 import importlib.util
 import re
@@ -18,11 +18,11 @@ def _bench():
 
 
 def readme_flexure_rows() -> dict:
-    """{leg name: (design, peak, p99, SF estimate, SF simulated, SF stall)} as the README's table states them."""
-    text = (ROOT / "README.md").read_text()
+    """{leg name: (design, peak, p99, SF estimate, SF simulated, SF stall)} as the guide's table states them."""
+    text = (ROOT / "docs" / "guide.md").read_text()
     rows = re.findall(r"^\| (fast running|fast turning|low COT) ([\d. ]+) \| ([\d.]+) / ([\d.]+) \| ([\d.]+) \| "
                       r"([\d.]+) \| ([\d.]+) \|$", text, flags=re.M)
-    assert len(rows) == 3, f"the README's flexure table should have the three standout legs, found {rows}"
+    assert len(rows) == 3, f"the guide's flexure table should have the three standout legs, found {rows}"
     return {r[0]: (tuple(float(v) for v in r[1].split()), *map(float, r[2:])) for r in rows}
 
 

@@ -33,25 +33,26 @@ def test_shipped_policy_reads_the_whole_space_on_its_own_scale(space_designs):
 
 
 def readme_statement(pattern: str, what: str) -> tuple[int, ...]:
-    """The numbers of the one README sentence matching `pattern` (it must occur exactly once)."""
+    """The numbers of the one sentence of the training log (docs/training-log.md, where the README's
+    trials moved) matching `pattern` (it must occur exactly once)."""
     import re
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    text = (Path(__file__).resolve().parents[1] / "docs" / "training-log.md").read_text()
     found = re.findall(pattern, text)
-    assert len(found) == 1, f"the README should state once {what}, found {found}"
+    assert len(found) == 1, f"docs/training-log.md should state once {what}, found {found}"
     return tuple(int(x) for x in found[0])
 
 
 def readme_reach_claim() -> tuple[int, int]:
-    """(walking at ±0.2, walking at ±0.4) on space:40 as the README states them."""
+    """(walking at ±0.2, walking at ±0.4) on space:40 as the training log states them."""
     return readme_statement(r"(\d+) of 40 walk at ±0\.2 m/s, (\d+) of 40 at ±0\.4 m/s",
                             "how many of space:40 walk at ±0.2 and ±0.4")
 
 
 def test_shipped_policy_reaches_the_speeds_the_readme_states_on_space_40():
     """`legs walk shipped --designs space:40 --speeds 0.2,0.4`: at least as many legs walk both ways
-    at each speed as the README states."""
+    at each speed as the training log states."""
     from learn.walkcheck import check_reach
     from simulate.designs import DesignSet
 
@@ -63,7 +64,7 @@ def test_shipped_policy_reaches_the_speeds_the_readme_states_on_space_40():
 
 def test_shipped_policy_curriculum_reach_is_what_the_readme_states():
     """The contract records how far the training's curriculum had opened at the shipped update; the
-    README states for how many delegates it reached ±0.6 m/s (at w_z = 0) and ±0.4 rad/s (at v_x = 0)."""
+    training log states for how many delegates it reached ±0.6 m/s (at w_z = 0) and ±0.4 rad/s (at v_x = 0)."""
     stated = readme_statement(r"curriculum had opened ±0\.6 m/s and ±0\.4 rad/s for (\d+) of its (\d+) delegates",
                               "the shipped update's curriculum reach")
     reach = json.loads((SHIPPED_DIR / "contract.json").read_text())["training"]["curriculum"]
@@ -72,7 +73,7 @@ def test_shipped_policy_curriculum_reach_is_what_the_readme_states():
 
 
 def test_readme_space10_table_is_the_shipped_policys_evaluation():
-    """The README's space:10 table (ours against the published) is what bench_tracking makes of the
+    """The space:10 table of docs/benchmarks.md (ours against the published) is what bench_tracking makes of the
     committed evaluation of exactly the shipped policy."""
     import hashlib
 
@@ -85,4 +86,4 @@ def test_readme_space10_table_is_the_shipped_policys_evaluation():
     assert summary["policy"]["sha256"] == shipped, "docs/data/space10_shipped is not the shipped policy's"
     assert summary["designs"] == 10 and summary["settings"]["vx_cells"] == [-4, 4]
     table = markdown(tracking_table(data, read_reference(root / "tests" / "data" / "published_space10.csv")))
-    assert table in (root / "README.md").read_text()
+    assert table in (root / "docs" / "benchmarks.md").read_text()  # the README's measurements moved there

@@ -3,7 +3,7 @@
 Run: python tests/benchmarks/bench_tracking.py EVAL_DIR [--reference tests/data/published_space10.csv]
 
 EVAL_DIR is a finished `legs eval` folder, e.g. from `legs eval shipped --designs space:10 --out EVAL_DIR`.
-Prints the README's tables: per leg m_vx and m_wz here and published, their sums, and the median
+Prints the tables of docs/benchmarks.md: per leg m_vx and m_wz here and published, their sums, and the median
 per-step errors at cells (1, 0), (2, 0), (3, 0), (1, 1); then one JSON line.
 """
 
