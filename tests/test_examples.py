@@ -92,10 +92,30 @@ def _policy_contract(out: str, d: Path) -> None:
     assert (d / "broken" / "contract.json").is_file()
 
 
-CHECKS = {"batch_solve.py": _batch_solve, "policy_contract.py": _policy_contract, "evaluate_designs.py": _evaluate_designs, "export_model.py": _export_model,
+def _leg_mass(out: str, d: Path) -> None:
+    grams = [float(g) for g in re.findall(r" on \S+ +(\d+\.\d+) g", out)]
+    total = _number(r"leg without its knee servo: (\d+\.\d+) g", out)
+    assert len(grams) >= 10 and abs(sum(grams) - total) < 0.01 * len(grams) + 0.1
+    assert _number(r"with it: (\d+\.\d+) g", out) > total and "mass source: " in out
+
+
+def _design_only_set(out: str, d: Path) -> None:
+    rows = _rows(d / "resolved_designs.csv")
+    assert len(rows) == int(_number(r"(\d) of 2 rows have a leg", out)) == 2 and rows[0]["l_ab"]
+    assert len(re.findall(r"design \([^)]*\): shape \((-?\d\.\d{5}, ){7}-?\d\.\d{5}\)", out)) == 2
+
+
+def _robot_faults(out: str, d: Path) -> None:
+    lines = re.findall(r"^(\S+) +exit 1: (.+)$", out, flags=re.M)
+    assert [f for f, _ in lines] == ["torque-off:3@1.5", "reboot:6@1.5", "imu-freeze@1.5"], out
+    assert all(reason for _, reason in lines) and len(list(d.glob("*.jsonl"))) == 3
+
+
+CHECKS = {"batch_solve.py": _batch_solve, "leg_mass.py": _leg_mass, "design_only_set.py": _design_only_set,
+          "robot_faults.py": _robot_faults, "policy_contract.py": _policy_contract, "evaluate_designs.py": _evaluate_designs, "export_model.py": _export_model,
           "robot_trials.py": _robot_trials, "robot_virtual.py": _robot_virtual, "solve_leg.py": _solve_leg,
           "span_region.py": _span_region, "walk_filmstrip.py": _walk_filmstrip}
-SLOW = {"robot_trials.py": "realtime", "robot_virtual.py": "realtime"}
+SLOW = {"robot_trials.py": "realtime", "robot_virtual.py": "realtime", "robot_faults.py": "realtime"}
 
 
 def test_every_example_is_checked():
