@@ -67,7 +67,9 @@ def _imports_of(path: Path, package: str) -> set[str]:
     return out
 
 
-KNOWN_CIRCLES = {"robot": "robot.commands <-> robot.trial_commands: broken on its own branch (issue 27)"}
+# robot's last circle (robot.analyse <-> robot.analysis_aggregate, a deferred import) is its own branch's
+# to break (issue 27); strict: this fails once it is gone, so the entry is removed then
+KNOWN_CIRCLES = {"robot": "robot.analyse <-> robot.analysis_aggregate (deferred import)"}
 
 
 @pytest.mark.parametrize("package", [pytest.param(p, marks=pytest.mark.xfail(reason=KNOWN_CIRCLES[p], strict=True))
