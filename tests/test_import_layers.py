@@ -1,6 +1,7 @@
 """Package layering, read from the source with ast (nothing is imported or run):
 
-laminate imports none of the other five packages; fabrication and simulate import only laminate;
+laminate imports none of the other five packages; fabrication imports only laminate, simulate laminate
+and fabrication (the printed parts a leg carries are fabrication's own solids);
 learn only laminate and simulate; curate laminate, simulate, learn and fabrication; robot laminate
 and simulate, and on its run-time path (module level) only simulate modules that need no mujoco
 or torch. Nothing imports curate or robot (the CLI reaches them through its registry of names).
@@ -16,7 +17,7 @@ PACKAGES = ("laminate", "fabrication", "simulate", "learn", "curate", "robot")
 ALLOWED = {
     "laminate": set(),
     "fabrication": {"laminate"},
-    "simulate": {"laminate"},
+    "simulate": {"laminate", "fabrication"},  # the leg's printed parts weigh what fabrication prints
     "learn": {"laminate", "simulate"},
     "curate": {"laminate", "simulate", "learn", "fabrication"},
     "robot": {"laminate", "simulate"},
