@@ -63,3 +63,27 @@ def patient_sdk():
     ph.LATENCY_TIMER = 200
     yield
     ph.LATENCY_TIMER = old
+
+
+def serve_paused_robot(folder: Path, design=DESIGN):
+    """A virtual robot that only answers (physics paused) on a pseudo-terminal in `folder`, served by a
+    thread of this process; yields (robot, link) and stops the server after (a fixture's body)."""
+    import threading
+
+    from laminate.design import Design
+    from laminate.resolve import solve_leg
+    from robot.virtual import VirtualRobot, virtual_model
+    from robot.virtual_server import serve
+
+    robot = VirtualRobot(virtual_model(solve_leg(Design(*map(float, design))).leg))
+    robot.paused = True
+    link = Path(folder) / "tty"
+    stop = []
+    thread = threading.Thread(target=serve, args=(robot, link), kwargs={"stop": stop, "log": lambda m: None})
+    thread.start()
+    t = time.monotonic()
+    while not link.exists() and time.monotonic() - t < 30:
+        time.sleep(0.05)
+    yield robot, link
+    stop.append(1)
+    thread.join()

@@ -1,41 +1,26 @@
 """The robot's observation (bus readings through robot.bus) equals the simulator's for the same state."""
 
-import threading
-import time
 
 import numpy as np
 import pytest
 
-from laminate.design import Design
-from laminate.resolve import solve_leg
 from learn.export import SHIPPED_DIR
 from learn.runner import ContractPolicyRunner
 from robot.bus import Bus, Calibration, ServoSetup
 from robot.control_table import CENTRE_TICKS
 from robot.loop import load_contract
-from robot.virtual import MOUNT_OFFSET_TICKS, VirtualRobot, virtual_model
-from robot.virtual_server import serve
+from robot.virtual import MOUNT_OFFSET_TICKS
 from simulate.observation import ContractObservation, gravity_direction
 
-from robot_helpers import patient_sdk  # noqa: F401 (autouse fixture)
+from robot_helpers import patient_sdk, serve_paused_robot  # noqa: F401 (patient_sdk: autouse fixture)
 
 DESIGN = [0.08, 0.06, 1.2, 0.0, 1.2]
 
 
 @pytest.fixture(scope="module")
 def paused_robot(tmp_path_factory):
-    robot = VirtualRobot(virtual_model(solve_leg(Design(*DESIGN)).leg))  # the shipped space's stored shape
-    robot.paused = True
-    link = tmp_path_factory.mktemp("obs") / "tty"
-    stop = []
-    thread = threading.Thread(target=serve, args=(robot, link), kwargs={"stop": stop, "log": lambda m: None})
-    thread.start()
-    t = time.monotonic()
-    while not link.exists() and time.monotonic() - t < 30:
-        time.sleep(0.05)
-    yield robot, link
-    stop.append(1)
-    thread.join()
+    # a virtual robot that answers only
+    yield from serve_paused_robot(tmp_path_factory.mktemp("obs"), DESIGN)
 
 
 def test_robot_observation_equals_the_simulators(paused_robot):

@@ -4,19 +4,15 @@ between the two ends); a timing test first measures how loaded the machine is an
 when it cannot measure milliseconds."""
 
 import math
-import threading
 import time
 
 import numpy as np
 import pytest
 from dynamixel_sdk import COMM_SUCCESS, GroupSyncRead, PacketHandler, PortHandler
 
-from laminate.design import Design
-from laminate.resolve import solve_leg
 from robot.control_table import BOARD_ID, SERVO_READ_LENGTH
-from robot.virtual import VirtualRobot, virtual_model
-from robot.virtual_server import wire_time_s, serve
-from robot_helpers import patient_sdk  # noqa: F401 (autouse fixture)
+from robot.virtual_server import wire_time_s
+from robot_helpers import patient_sdk, serve_paused_robot  # noqa: F401 (patient_sdk: autouse fixture)
 
 DESIGN = [0.08, 0.06, 1.2, 0.0, 1.2]
 SDK = PacketHandler(2.0)
@@ -24,18 +20,8 @@ SDK = PacketHandler(2.0)
 
 @pytest.fixture(scope="module")
 def served(tmp_path_factory):
-    robot = VirtualRobot(virtual_model(solve_leg(Design(*DESIGN)).leg))
-    robot.paused = True  # answers only: physics would take this process's CPU from the timing
-    link = tmp_path_factory.mktemp("rt") / "tty"
-    stop = []
-    thread = threading.Thread(target=serve, args=(robot, link), kwargs={"stop": stop, "log": lambda m: None})
-    thread.start()
-    t = time.monotonic()
-    while not link.exists() and time.monotonic() - t < 30:
-        time.sleep(0.05)
-    yield robot, link
-    stop.append(1)
-    thread.join()
+    # a virtual robot that answers only (physics would take this process's CPU from the timing)
+    yield from serve_paused_robot(tmp_path_factory.mktemp("rt"), DESIGN)
 
 
 def _min_time_s(fn, n=25) -> float:
