@@ -42,6 +42,11 @@ def wait_for_ticks(log: Path, ticks: int, proc, timeout=120) -> None:
     raise RuntimeError(f"no {ticks} ticks in {timeout} s")
 
 
+def last_line(log) -> dict:
+    """The last record of a run log (the stop line, when the run ended cleanly)."""
+    return json.loads(Path(log).read_text().splitlines()[-1])
+
+
 def replay(log) -> dict:
     r = legs("robot", "replay", str(log), "--json")
     assert r.returncode == 0, r.stderr

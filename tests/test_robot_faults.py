@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from robot_helpers import DESIGN, VirtualRobotProcess, legs, replay, run_args
+from robot_helpers import DESIGN, VirtualRobotProcess, last_line, legs, replay, run_args
 
 # (fault, the start of the stop reason). Times count from torque on: 1.5 s is in the policy phase
 # (after the 1 s soft start).
@@ -22,10 +22,6 @@ FAULTS = [
     ("junk-out@1.5", "bus noise: "),
     ("drop:5@1.5", "missed read: no answer from rl_hip (id 5) to the sync read"),
 ]
-
-
-def last_line(log):
-    return json.loads(log.read_text().splitlines()[-1])
 
 
 def run_with_fault(tmp_path, fault, *run_extra, duration="4"):
@@ -52,26 +48,6 @@ def test_each_fault_stops_with_its_reason(tmp_path, fault, reason):
     assert stats["torque_off_after_fault_s"] is not None  # every servo that hears the bus ended with torque off
     s = replay(log)
     assert s["stop_reason"] == stop["reason"] and s["policy_ticks"] > 0
-
-
-def test_robot_killed_mid_run(tmp_path):
-    robot = VirtualRobotProcess(tmp_path)
-    log = tmp_path / "run.jsonl"
-    proc = subprocess.Popen([sys.executable, "-m", "laminate.cli", *run_args(robot.link, log, "--vx", "0.2",
-                             duration="60", soft_start="0.5")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
-    try:
-        from robot_helpers import wait_for_ticks
-        wait_for_ticks(log, 100, proc)
-        robot.stop()  # the robot's end of the line goes away
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    stop = last_line(log)["stop"]
-    assert proc.returncode == 1 and "Traceback" not in err
-    assert stop["kind"] == "fault" and stop["reason"].startswith(f"the port {robot.link} went away"), stop
-    assert stop["reason"] in err
 
 
 def test_ctrl_c_during_set_up_means_no_torque(tmp_path):

@@ -4,7 +4,7 @@ import json
 import subprocess
 import sys
 
-from robot_helpers import DESIGN, VirtualRobotProcess, legs, replay, run_args, wait_for_ticks
+from robot_helpers import DESIGN, VirtualRobotProcess, last_line, legs, replay, run_args, wait_for_ticks
 
 
 def test_walks_forward_at_0_2(tmp_path):
@@ -111,6 +111,9 @@ def test_closed_port_stops_with_the_reason(tmp_path):
     s = replay(log)
     assert s["stop_kind"] == "fault" and s["stop_reason"].startswith(f"the port {robot.link} went away"), s
     assert s["stop_reason"] in err
+    stop = last_line(log)["stop"]  # the robot killed mid-run: the log ends with the stop line
+    assert stop["kind"] == "fault" and stop["reason"].startswith(f"the port {robot.link} went away"), stop
+    assert stop["reason"] in err
 
 
 def test_sigint_stops_cleanly(tmp_path):
