@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from laminate.errors import InputError
+from learn.evalcheck import ERROR_CELLS  # the cells where speed and yaw are lost: the same as the training check's
 
 from .cells import read_cells
 from .metrics import compute_metrics
 
-ERROR_CELLS = ((1, 0), (2, 0), (3, 0), (1, 1))
 DESIGN_COLUMNS = ("offset_m", "length_m", "range_rad", "k_p_nm_per_rad", "k_s_nm_per_rad")
 
 
